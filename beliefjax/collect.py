@@ -1,0 +1,255 @@
+"""Mass data generation: random-action episodes, many in parallel, written as a sharded dataset.
+
+    python -m beliefjax.collect env=point2d transitions=500000 seed=0 out=data/point2d
+
+Episodes are collected as the authors did: a random action held for a random number of steps, each
+episode running until its first failure or ``episode_length`` steps. Each shard holds
+``episodes_per_shard`` episodes simulated at once (``vmap`` over episodes, ``lax.scan`` over time),
+with the episode axis sharded over every local device. Shard ``i`` depends only on (seed, i, config),
+so an interrupted run resumes to the same bytes as an uninterrupted one, on any number of devices.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from beliefjax import data
+from beliefjax.env import Env, Params
+
+
+@dataclasses.dataclass(frozen=True)
+class CollectConfig:
+    transitions: int = 500_000
+    seed: int = 0
+    episodes_per_shard: int = 2048
+    episode_length: int = 100
+    max_hold: int = 10
+    backend: str = "jax"
+
+    def __post_init__(self):
+        for name in ("transitions", "episodes_per_shard", "episode_length", "max_hold"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
+                raise ValueError(f"collect: {name} = {v!r} must be a positive integer")
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"collect: seed = {self.seed!r} must be a non-negative integer")
+
+
+# --------------------------------------------------------------------------------------------------
+# The device part: one episode, vmapped over episodes.
+# --------------------------------------------------------------------------------------------------
+def episode(env: Env, params: Params, key: jax.Array, episode_length: int, max_hold: int) -> dict[str, jax.Array]:
+    """One random-action episode of ``episode_length`` steps; ``alive`` marks the recorded steps.
+
+    Returns arrays with a leading time axis (T, ...): x, u, x_next, failed, alive.
+    """
+    k_start, k_run = jax.random.split(key)
+    space = env.action_space(params)
+    s0 = env.sample_state(params, key=k_start)
+
+    def body(carry, k):
+        s, u, hold, alive = carry
+        k_act, k_hold, k_step = jax.random.split(k, 3)
+        new = hold <= 0
+        u = jnp.where(new, space.sample(key=k_act), u)
+        hold = jnp.where(new, jax.random.randint(k_hold, (), 1, max_hold + 1), hold) - 1
+        s_next, failed = env.step(params, s, u, key=k_step)
+        rec = dict(x=env.observe(params, s), u=u, x_next=env.observe(params, s_next), failed=failed, alive=alive)
+        return (s_next, u, hold, alive & ~failed), rec
+
+    u0 = jnp.zeros((space.dim,), jnp.float32)
+    carry = (s0, u0, jnp.zeros((), jnp.int32), jnp.ones((), bool))
+    _, rec = jax.lax.scan(body, carry, jax.random.split(k_run, episode_length))
+    return rec
+
+
+def episode_keys(seed: int, shard: int, num_episodes: int) -> jax.Array:
+    """Per-episode keys: fold (seed, shard, episode) so that no shard or device layout shares one."""
+    shard_key = jax.random.fold_in(jax.random.key(seed), shard)
+    return jax.vmap(lambda i: jax.random.fold_in(shard_key, i))(jnp.arange(num_episodes))
+
+
+def make_shard_fn(env: Env, params: Params, cfg: CollectConfig, devices: Sequence[jax.Device] | None = None):
+    """A function ``shard -> dict of (E, T, ...) numpy arrays`` on the ``jax`` backend.
+
+    The episode axis is sharded over ``devices`` (default: all local devices) through a 1-D mesh.
+    """
+    devices = list(devices or jax.local_devices())
+    if cfg.episodes_per_shard % len(devices):
+        raise ValueError(f"collect: episodes_per_shard = {cfg.episodes_per_shard} must be a multiple of "
+                         f"the {len(devices)} devices it is sharded over")
+    mesh = jax.sharding.Mesh(np.array(devices), ("episodes",))
+    sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("episodes"))
+    run = jax.jit(
+        jax.vmap(functools.partial(episode, env, params, episode_length=cfg.episode_length, max_hold=cfg.max_hold)),
+        in_shardings=sharding, out_shardings=sharding,
+    )
+    make_keys = jax.jit(functools.partial(episode_keys, cfg.seed, num_episodes=cfg.episodes_per_shard),
+                        out_shardings=sharding)
+
+    def shard_fn(shard: int) -> dict[str, np.ndarray]:
+        out = run(make_keys(shard))
+        return jax.tree.map(np.asarray, out)
+
+    return shard_fn
+
+
+def compact(rec: dict[str, np.ndarray], first_episode: int) -> dict[str, np.ndarray]:
+    """Flatten (E, T, ...) episode records to the recorded transitions, episode-major."""
+    alive = rec["alive"]
+    e_idx, t_idx = np.nonzero(alive)
+    return {
+        "x": rec["x"][e_idx, t_idx],
+        "u": rec["u"][e_idx, t_idx],
+        "x_next": rec["x_next"][e_idx, t_idx],
+        "failed": rec["failed"][e_idx, t_idx],
+        "episode": (first_episode + e_idx).astype(np.int64),
+        "step": t_idx.astype(np.int32),
+    }
+
+
+# --------------------------------------------------------------------------------------------------
+# The host part: shards, manifest, resume.
+# --------------------------------------------------------------------------------------------------
+def _check_out(out: Path, record: dict[str, Any]) -> dict | None:
+    """Validate ``out``; return the existing manifest when resuming, None for a fresh start."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"collect: out = {str(out)!r} is a file, not a directory; nothing was written")
+    if not out.exists():
+        return None
+    if not (out / data.MANIFEST).exists():
+        if any(p for p in out.iterdir() if not p.name.startswith(".")):
+            raise ValueError(f"collect: out = {str(out)!r} is a non-empty directory without a dataset "
+                             "manifest; refusing to write into it")
+        return None
+    manifest = data.read_manifest(out)
+    old = manifest.get("collect")
+    if old != record:
+        diff = sorted(k for k in set(old or {}) | set(record) if (old or {}).get(k) != record.get(k))
+        raise ValueError(f"collect: {out / data.MANIFEST} holds a dataset made with a different config "
+                         f"(differs in {diff}); use another out; nothing was changed")
+    return manifest
+
+
+def collect(env: Env, out: str | Path, cfg: CollectConfig, *, params: Params | None = None,
+            env_config: dict[str, Any] | None = None, progress: bool = True,
+            devices: Sequence[jax.Device] | None = None) -> dict:
+    """Collect ``cfg.transitions`` transitions of ``env`` into the dataset directory ``out``.
+
+    Resumes an interrupted run of the same config; returns the final manifest.
+    """
+    out = Path(out)
+    params = env.default_params() if params is None else params
+    if cfg.backend not in env.collect_backends():
+        raise ValueError(f"collect: backend {cfg.backend!r} is not offered by env {env.name!r}; "
+                         f"available: {', '.join(env.collect_backends())}")
+    record = dict(dataclasses.asdict(cfg), env=env.name, env_config=env_config or _env_config(env))
+    # Backends are equivalent in distribution, not bit for bit; resuming must not mix them, so the
+    # backend stays part of the record that a resume compares.
+    manifest = _check_out(out, record)
+    out.mkdir(parents=True, exist_ok=True)
+    if manifest is not None and manifest.get("complete"):
+        data.load(out)  # verify what is there
+        return manifest
+    if manifest is None:
+        manifest = dict(format=data.FORMAT, format_version=data.FORMAT_VERSION, env=env.name, seed=cfg.seed,
+                        collect=record, state_dim=env.state_dim, action_dim=env.action_space(params).dim,
+                        shards=[], counts=dict(transitions=0, episodes=0, failures=0), complete=False)
+    shards = _verified_prefix(out, manifest)
+    manifest["shards"] = shards
+    if cfg.backend == "jax":
+        shard_fn = make_shard_fn(env, params, cfg, devices)
+    else:
+        shard_fn = functools.partial(env.collect_shard, params, cfg)  # type: ignore[attr-defined]
+
+    done = sum(s["transitions"] for s in shards)
+    bar = _progress(cfg.transitions, done, progress)
+    t0 = time.monotonic()
+    try:
+        while done < cfg.transitions:
+            index = len(shards)
+            rows = compact(shard_fn(index), index * cfg.episodes_per_shard)
+            n = min(len(rows["x"]), cfg.transitions - done)
+            rows = {k: v[:n] for k, v in rows.items()}
+            digest = data.write_shard(out / data.shard_name(index), rows)
+            shards.append(dict(file=data.shard_name(index), transitions=int(n),
+                               episodes=int(len(np.unique(rows["episode"]))),
+                               failures=int(rows["failed"].sum()), sha256=digest))
+            done += n
+            manifest["counts"] = _counts(shards)
+            data.write_json(out / data.MANIFEST, manifest)
+            bar.update(n)
+    finally:
+        bar.close()
+    manifest["complete"] = True
+    manifest["counts"] = _counts(shards)
+    manifest["wall_s_last_run"] = round(time.monotonic() - t0, 3)
+    data.write_json(out / data.MANIFEST, manifest)
+    return manifest
+
+
+def _counts(shards: list[dict]) -> dict[str, int]:
+    return dict(transitions=sum(s["transitions"] for s in shards), episodes=sum(s["episodes"] for s in shards),
+                failures=sum(s["failures"] for s in shards))
+
+
+def _verified_prefix(out: Path, manifest: dict) -> list[dict]:
+    """The listed shards that are intact, up to the first that is not (it and later ones are redone)."""
+    good = []
+    for s in manifest["shards"]:
+        try:
+            data.read_shard(out / s["file"], s["sha256"], s["transitions"])
+        except data.DatasetError as e:
+            print(f"collect: {e}; regenerating from shard {s['file']}", file=sys.stderr)
+            break
+        good.append(s)
+    return good
+
+
+def _env_config(env: Env) -> dict[str, Any]:
+    cfg = getattr(env, "config", None)
+    return json.loads(json.dumps(dataclasses.asdict(cfg))) if dataclasses.is_dataclass(cfg) else {}
+
+
+def _progress(total: int, initial: int, enabled: bool):
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, initial=initial, unit="transition", unit_scale=True, disable=not enabled,
+                desc="collect", dynamic_ncols=True)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from beliefjax.config import compose, env_from_config, to_container
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        cfg = compose("collect", argv)
+        if cfg.get("out") in (None, "???") or str(cfg.out) == "???":
+            raise ValueError("collect: out=<directory> is required")
+        c = to_container(cfg)
+        ccfg = CollectConfig(**{k: c[k] for k in ("transitions", "seed", "episodes_per_shard",
+                                                   "episode_length", "max_hold", "backend")})
+        env = env_from_config(cfg.env)
+        manifest = collect(env, c["out"], ccfg, env_config=c["env"], progress=bool(c["progress"]))
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    counts = manifest["counts"]
+    print(f"collected {counts['transitions']} transitions in {counts['episodes']} episodes "
+          f"({counts['failures']} failures) of {manifest['env']} into {c['out']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,171 @@
+"""The transition dataset format: ``.npz`` shards plus a JSON manifest, readable with numpy alone.
+
+Layout of a dataset directory::
+
+    manifest.json        format, format_version, env, config, seed, counts, shards[{file, transitions,
+                         episodes, sha256}], complete
+    shard-00000.npz      x (N, n) f32, u (N, m) f32, x_next (N, n) f32, failed (N,) bool,
+                         episode (N,) i64, step (N,) i32
+
+Every file is written to a temporary name, flushed and renamed, so a crash leaves either the old or
+the new file, never half of one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import zipfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from beliefjax.types import TransitionBatch
+
+FORMAT = "beliefjax-transitions"
+FORMAT_VERSION = 1
+MANIFEST = "manifest.json"
+FIELDS: dict[str, tuple[type, int]] = {  # name: (dtype, ndim)
+    "x": (np.float32, 2),
+    "u": (np.float32, 2),
+    "x_next": (np.float32, 2),
+    "failed": (np.bool_, 1),
+    "episode": (np.int64, 1),
+    "step": (np.int32, 1),
+}
+
+
+class DatasetError(ValueError):
+    """A dataset that cannot be used; the message names the file and the problem."""
+
+
+def shard_name(index: int) -> str:
+    return f"shard-{index:05d}.npz"
+
+
+def sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _atomic_write(path: Path, write) -> None:
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_json(path: Path, obj: Any) -> None:
+    """Write JSON atomically."""
+    _atomic_write(Path(path), lambda f: f.write(json.dumps(obj, indent=2, sort_keys=True).encode()))
+
+
+def write_shard(path: Path, arrays: Mapping[str, np.ndarray]) -> str:
+    """Write one shard atomically and return its sha256."""
+    checked = {}
+    for name, (dtype, _) in FIELDS.items():
+        if name not in arrays:
+            raise DatasetError(f"{path}: shard is missing field {name!r}")
+        checked[name] = np.ascontiguousarray(arrays[name], dtype=dtype)
+    _atomic_write(Path(path), lambda f: np.savez(f, **checked))
+    return sha256(Path(path))
+
+
+def read_manifest(root: Path) -> dict:
+    root = Path(root)
+    path = root / MANIFEST
+    if not path.is_file():
+        raise DatasetError(f"{path}: no manifest; {root} is not a beliefjax dataset")
+    try:
+        manifest = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise DatasetError(f"{path}: manifest is not valid JSON ({e})") from None
+    if manifest.get("format") != FORMAT:
+        raise DatasetError(f"{path}: format is {manifest.get('format')!r}, expected {FORMAT!r}")
+    if manifest.get("format_version") != FORMAT_VERSION:
+        raise DatasetError(
+            f"{path}: format_version is {manifest.get('format_version')!r}; this beliefjax reads "
+            f"version {FORMAT_VERSION}"
+        )
+    return manifest
+
+
+def read_shard(path: Path, expected_sha256: str | None = None, expected_len: int | None = None,
+               state_dim: int | None = None, action_dim: int | None = None) -> dict[str, np.ndarray]:
+    """Read and check one shard: checksum, fields, dtypes, shapes and length."""
+    path = Path(path)
+    if not path.is_file():
+        raise DatasetError(f"{path}: shard listed in the manifest is missing")
+    if expected_sha256 is not None and sha256(path) != expected_sha256:
+        raise DatasetError(f"{path}: checksum mismatch (file truncated, corrupt or replaced)")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
+        raise DatasetError(f"{path}: cannot be read as .npz ({e})") from None
+    n = None
+    for name, (dtype, ndim) in FIELDS.items():
+        if name not in arrays:
+            raise DatasetError(f"{path}: field {name!r} is missing")
+        a = arrays[name]
+        if a.dtype != dtype or a.ndim != ndim:
+            raise DatasetError(f"{path}: field {name!r} has dtype {a.dtype} and {a.ndim} dims, "
+                               f"expected {np.dtype(dtype)} with {ndim}")
+        if n is None:
+            n = a.shape[0]
+        elif a.shape[0] != n:
+            raise DatasetError(f"{path}: field {name!r} has {a.shape[0]} rows, expected {n}")
+    if expected_len is not None and n != expected_len:
+        raise DatasetError(f"{path}: holds {n} transitions, the manifest says {expected_len}")
+    for name, dim in (("x", state_dim), ("x_next", state_dim), ("u", action_dim)):
+        if dim is not None and arrays[name].shape[1] != dim:
+            raise DatasetError(f"{path}: field {name!r} has width {arrays[name].shape[1]}, the manifest says {dim}")
+    return arrays
+
+
+def load(path: str | os.PathLike, env: str | None = None) -> TransitionBatch:
+    """Load a complete dataset as a ``TransitionBatch`` of numpy arrays, ready for training.
+
+    Every shard's checksum, fields and size are checked against the manifest; ``env`` (a registry
+    name), when given, must match the dataset's env. Problems raise ``DatasetError`` naming the file.
+    """
+    root = Path(path)
+    manifest = read_manifest(root)
+    if env is not None and manifest.get("env") != env:
+        raise DatasetError(f"{root / MANIFEST}: dataset is of env {manifest.get('env')!r}, not {env!r}")
+    if not manifest.get("complete", False):
+        raise DatasetError(f"{root / MANIFEST}: dataset is incomplete (collection was interrupted; "
+                           f"re-run the same collect command to resume)")
+    parts = [
+        read_shard(root / s["file"], s["sha256"], s["transitions"], manifest["state_dim"], manifest["action_dim"])
+        for s in manifest["shards"]
+    ]
+    if not parts:
+        raise DatasetError(f"{root / MANIFEST}: dataset lists no shards")
+    cat = {k: np.concatenate([p[k] for p in parts]) for k in FIELDS}
+    if len(cat["x"]) != manifest["counts"]["transitions"]:
+        raise DatasetError(f"{root / MANIFEST}: shards hold {len(cat['x'])} transitions, counts say "
+                           f"{manifest['counts']['transitions']}")
+    return TransitionBatch(**cat)
+
+
+def manifest_id(path: str | os.PathLike) -> str:
+    """A short content id of a dataset (sha256 of its shard checksums), stored with trained models."""
+    manifest = read_manifest(Path(path))
+    h = hashlib.sha256("".join(s["sha256"] for s in manifest["shards"]).encode())
+    return h.hexdigest()[:16]

@@ -1,0 +1,199 @@
+"""The environment interface every system implements, and the registry.
+
+An environment object holds static configuration only (sizes, names, host-side models such as an
+``MjModel``); everything numeric that may be swept, vmapped or saved lives in its ``params`` pytree.
+The simulator state ``s`` may be richer than the observable planning state ``x = observe(params, s)``
+(the hand keeps the full MuJoCo state; point2d's simulator state is its observation).
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from beliefjax.types import Belief
+
+Params = Any
+SimState = Any
+
+
+@struct.dataclass
+class ActionSpace:
+    """Discrete action list or continuous box.
+
+    actions: (A, m) the discrete actions, or None for a continuous space;
+    low, high: (m,) bounds of the action box (for a discrete space, the hull of its actions).
+    """
+
+    low: jax.Array
+    high: jax.Array
+    actions: jax.Array | None = None
+
+    @property
+    def discrete(self) -> bool:
+        return self.actions is not None
+
+    @property
+    def dim(self) -> int:
+        return int(self.low.shape[-1])
+
+    @property
+    def num_actions(self) -> int:
+        if self.actions is None:
+            raise ValueError("a continuous action space has no finite action count")
+        return int(self.actions.shape[0])
+
+    def sample(self, *, key: jax.Array) -> jax.Array:
+        """(m,) one action: uniform over the list, or uniform in the box."""
+        if self.actions is not None:
+            return self.actions[jax.random.randint(key, (), 0, self.actions.shape[0])]
+        return jax.random.uniform(key, self.low.shape, minval=self.low, maxval=self.high)
+
+
+@struct.dataclass
+class Goal:
+    """A goal region: the ball of ``radius`` around ``center`` (n,) in the goal coordinates."""
+
+    center: jax.Array
+    radius: jax.Array
+
+
+@struct.dataclass
+class Obstacles:
+    """Axis-aligned boxes and balls in the goal coordinates; empty arrays when there are none.
+
+    box_low, box_high: (B, g); ball_center: (C, g); ball_radius: (C,).
+    """
+
+    box_low: jax.Array
+    box_high: jax.Array
+    ball_center: jax.Array
+    ball_radius: jax.Array
+
+    @staticmethod
+    def none(dim: int) -> Obstacles:
+        z = jnp.zeros((0, dim), jnp.float32)
+        return Obstacles(z, z, z, jnp.zeros((0,), jnp.float32))
+
+    def contains(self, p: jax.Array) -> jax.Array:
+        """Whether point p (g,) lies inside any obstacle."""
+        in_box = jnp.any(jnp.all((p >= self.box_low) & (p <= self.box_high), axis=-1))
+        in_ball = jnp.any(jnp.sum((p - self.ball_center) ** 2, axis=-1) <= self.ball_radius**2)
+        return in_box | in_ball
+
+
+class Env(abc.ABC):
+    """A system: ground-truth stochastic dynamics, validity, actions, start belief, goal, obstacles.
+
+    Subclasses are frozen dataclasses of static configuration. All methods are pure functions of
+    their arguments and trace under ``jit``/``vmap``; they are written for one state.
+    """
+
+    name: str
+
+    # -- sizes -------------------------------------------------------------------------------
+    @property
+    @abc.abstractmethod
+    def state_dim(self) -> int:
+        """n, the observable (planning) state dimension."""
+
+    @property
+    def goal_dim(self) -> int:
+        """Dimensions of the state that the goal and obstacles are expressed in (a prefix of x)."""
+        return self.state_dim
+
+    # -- parameters --------------------------------------------------------------------------
+    @abc.abstractmethod
+    def default_params(self) -> Params:
+        """The physical parameters pytree of this configuration."""
+
+    @abc.abstractmethod
+    def action_space(self, params: Params) -> ActionSpace: ...
+
+    @abc.abstractmethod
+    def goal(self, params: Params) -> Goal: ...
+
+    def obstacles(self, params: Params) -> Obstacles:
+        return Obstacles.none(self.goal_dim)
+
+    # -- dynamics ----------------------------------------------------------------------------
+    @abc.abstractmethod
+    def init_state(self, params: Params, *, key: jax.Array) -> SimState:
+        """One simulator state drawn from the start distribution."""
+
+    def sample_state(self, params: Params, *, key: jax.Array) -> SimState:
+        """One simulator state spread over the region where data is collected (default: start)."""
+        return self.init_state(params, key=key)
+
+    @abc.abstractmethod
+    def step(self, params: Params, s: SimState, u: jax.Array, *, key: jax.Array) -> tuple[SimState, jax.Array]:
+        """Ground truth: ``(s_next, failed)`` after applying action u (m,) in s."""
+
+    def observe(self, params: Params, s: SimState) -> jax.Array:
+        """The observable state x (n,) of simulator state s."""
+        return s
+
+    def is_valid(self, params: Params, x: jax.Array) -> jax.Array:
+        """Deterministic validity of an observable state: inside the workspace, outside obstacles."""
+        return ~self.obstacles(params).contains(x[..., : self.goal_dim])
+
+    # -- beliefs -----------------------------------------------------------------------------
+    def initial_belief(self, params: Params, num_particles: int, *, key: jax.Array) -> Belief:
+        """The start belief b_0 as ``num_particles`` particles."""
+        keys = jax.random.split(key, num_particles)
+        s = jax.vmap(lambda k: self.init_state(params, key=k))(keys)
+        return Belief(jax.vmap(lambda si: self.observe(params, si))(s))
+
+    # -- collection --------------------------------------------------------------------------
+    def collect_backends(self) -> tuple[str, ...]:
+        """Names of the data-collection backends; 'jax' runs ``step`` vmapped on the device."""
+        return ("jax",)
+
+
+_REGISTRY: dict[str, Callable[..., Env]] = {}
+
+
+def register(name: str, factory: Callable[..., Env]) -> None:
+    """Register an environment factory under ``name``; ``factory(**overrides) -> Env``."""
+    _REGISTRY[name] = factory
+
+
+def _load_builtin() -> None:
+    # Imported lazily so that importing beliefjax does not import every system (MuJoCo among them).
+    import envs  # noqa: F401  (registers the systems shipped with the distribution)
+
+
+def available() -> list[str]:
+    _load_builtin()
+    return sorted(_REGISTRY)
+
+
+def make(name: str, **overrides: Any) -> Env:
+    """Build a registered environment, e.g. ``make("point2d", sigma_high=0.1)``.
+
+    Unknown names and unknown override fields raise ``ValueError`` naming them.
+    """
+    _load_builtin()
+    if name not in _REGISTRY:
+        raise ValueError(f"unknown env {name!r}; available: {', '.join(sorted(_REGISTRY))}")
+    return _REGISTRY[name](**overrides)
+
+
+def dataclass_from_overrides(cls: type, base: Any, overrides: dict[str, Any], what: str) -> Any:
+    """``dataclasses.replace(base, **overrides)`` with an error that names unknown fields."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise ValueError(f"unknown {what} field(s) {unknown}; known: {sorted(names)}")
+    return dataclasses.replace(base, **overrides)
+
+
+def as_array(x: Any, dtype: Any = np.float32) -> jax.Array:
+    return jnp.asarray(np.asarray(x, dtype=dtype))
