@@ -1,0 +1,147 @@
+"""The belief core: particle propagation (Alg. 1) and goal overlap by mean-shift (Fig. 2, right).
+
+Everything here is written for one belief and traces under ``jit``/``vmap``; the planner vmaps
+``propagate`` and ``goal_overlap`` over its (node, action) pairs.
+
+Validity of a step, exactly as implemented by ``propagate``:
+
+1. Alg. 1, lines 3-8: every particle ``x_i`` draws ``r_i ~ U[0, 1]`` and fails when
+   ``r_i > p_s(x_i, u)`` (the classifier). ``M_f`` counts the failures.
+2. Alg. 1, line 10: each failed particle is replaced by a copy of a survivor drawn uniformly among the
+   survivors (fixed shapes: a survivor index per slot, on the device).
+3. Alg. 1, line 11 / eq. (4): all ``M`` particles go through the transition model.
+4. Geometry (optional, ``env`` given): a propagated particle that leaves the valid region
+   (``env.is_valid`` false: outside the workspace or inside an obstacle) fails too. ``M_g`` counts
+   them and they are replaced, as in 2, by copies of the propagated survivors.
+5. ``p_valid = (1 - M_f / M) (1 - M_g / M)``: eq. (5) for the classifier, times the fraction of the
+   classifier's survivors that stay in the valid region. Both failure kinds end an execution, and
+   the geometric check sees only the ``M`` particles left after step 2, so the product (not
+   ``1 - (M_f + M_g) / M``) is the estimate of the step's success probability.
+   If every particle fails, ``p_valid = 0`` and the particles are returned unchanged.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from beliefjax.env import Env, Goal
+from beliefjax.models.base import BeliefModel
+from beliefjax.types import Belief
+
+
+def duplicate_survivors(particles: jax.Array, survive: jax.Array, r: jax.Array) -> jax.Array:
+    """Replace failed particles by copies of survivors (Alg. 1, line 10).
+
+    particles: (M, n); survive: (M,) bool; r: (M,) uniforms in [0, 1). Failed slot ``i`` receives
+    survivor number ``floor(r_i * S)`` (0-based, in index order) of the ``S`` survivors. With no
+    survivor the particles are returned unchanged.
+    """
+    survive = survive.astype(bool)
+    n_survive = jnp.sum(survive)
+    rank = jnp.minimum(jnp.floor(r * n_survive).astype(jnp.int32), jnp.maximum(n_survive - 1, 0))
+    # cumsum(survive)[j] is the number of survivors up to and including j; the first index where it
+    # reaches rank + 1 is that survivor.
+    src = jnp.searchsorted(jnp.cumsum(survive.astype(jnp.int32)), rank + 1, side="left")
+    src = jnp.clip(src, 0, particles.shape[0] - 1)
+    replaced = jnp.where(survive[:, None], particles, particles[src])
+    return jnp.where(n_survive > 0, replaced, particles)
+
+
+def propagate(model: BeliefModel, belief: Belief, u: jax.Array, *, key: jax.Array, env: Env | None = None,
+              env_params: Any = None, deterministic: bool = False,
+              validity_threshold: float | None = None) -> tuple[Belief, jax.Array]:
+    """Particle propagation, Alg. 1: ``(belief_next, p_valid)`` for one belief and one action.
+
+    belief.particles: (M, n); u: (m,). Returns the next belief (M, n) and the scalar ``p_valid``.
+
+    - ``deterministic``: propagate with the model's predictive mean instead of a sample (STANDARD).
+    - ``validity_threshold``: a particle survives iff ``p_s >= validity_threshold`` instead of by a
+      random draw (STANDARD thresholds at 0.5).
+    - ``env``/``env_params``: also fail particles whose next state is not ``env.is_valid``
+      (the module docstring gives the exact rule).
+    """
+    x = belief.particles
+    m = x.shape[0]
+    k_valid, k_dup, k_model, k_dup_env = jax.random.split(key, 4)
+
+    p_s = model.validity.p_success_particles(model.validity_params, x, u)
+    if validity_threshold is None:
+        r = jax.vmap(jax.random.uniform)(jax.random.split(k_valid, m))
+        survive = ~(r > p_s)  # Alg. 1 line 3: the particle fails if random([0, 1]) > p_s
+    else:
+        survive = p_s >= validity_threshold
+    frac_class = jnp.mean(survive.astype(jnp.float32))  # 1 - M_f / M, eq. (5)
+    x = duplicate_survivors(x, survive, jax.vmap(jax.random.uniform)(jax.random.split(k_dup, m)))
+
+    if deterministic:
+        x_next = model.transition.predict_particles(model.transition_params, x, u)[0]
+    else:
+        x_next = model.transition.sample_particles(model.transition_params, x, u, key=k_model)
+
+    p_valid = frac_class
+    if env is not None:
+        ok = jax.vmap(lambda xi: env.is_valid(env_params, xi))(x_next)
+        p_valid = p_valid * jnp.mean(ok.astype(jnp.float32))
+        x_next = duplicate_survivors(x_next, ok, jax.vmap(jax.random.uniform)(jax.random.split(k_dup_env, m)))
+    return Belief(x_next), p_valid
+
+
+def expected_p_valid(model: BeliefModel, belief: Belief, u: jax.Array,
+                     validity_threshold: float | None = None) -> jax.Array:
+    """The classifier's expected ``p_valid`` of a step: mean ``p_s`` over the particles (or the
+    fraction at or above ``validity_threshold``). Scalar."""
+    p_s = model.validity.p_success_particles(model.validity_params, belief.particles, u)
+    if validity_threshold is not None:
+        p_s = (p_s >= validity_threshold).astype(jnp.float32)
+    return jnp.mean(p_s)
+
+
+# --------------------------------------------------------------------------------------------------
+# Goal overlap (Fig. 2, right)
+# --------------------------------------------------------------------------------------------------
+def mean_shift_mode(points: jax.Array, *, bandwidth: float | jax.Array, iterations: int = 20,
+                    num_seeds: int = 8) -> tuple[jax.Array, jax.Array]:
+    """The densest mode of a point set by Gaussian-kernel mean-shift: ``(mode (g,), density ())``.
+
+    points: (M, g). Seeds: the mean and ``num_seeds - 1`` points spread over the set (fixed
+    indices); each runs ``iterations`` mean-shift updates (a ``lax.fori_loop``); the converged seed
+    with the highest kernel density estimate wins. Weights are normalised in log space so that a
+    seed far from every point still moves (no 0/0).
+    """
+    m = points.shape[0]
+    h2 = 2.0 * jnp.asarray(bandwidth, points.dtype) ** 2
+    idx = jnp.linspace(0, m - 1, max(num_seeds - 1, 0)).round().astype(jnp.int32)
+    seeds = jnp.concatenate([jnp.mean(points, 0, keepdims=True), points[idx]], axis=0)
+
+    def shift(y):
+        logw = -jnp.sum((points - y) ** 2, -1) / h2
+        w = jax.nn.softmax(logw)
+        return w @ points
+
+    modes = jax.lax.fori_loop(0, iterations, lambda _, ys: jax.vmap(shift)(ys), seeds)
+    density = jax.vmap(lambda y: jnp.mean(jnp.exp(-jnp.sum((points - y) ** 2, -1) / h2)))(modes)
+    best = jnp.argmax(density)
+    return modes[best], density[best]
+
+
+def goal_fraction(particles: jax.Array, goal: Goal, goal_dim: int | None = None) -> jax.Array:
+    """Fraction of particles (M, n) inside the goal ball; the first ``goal_dim`` coordinates count."""
+    p = particles[:, : goal_dim or particles.shape[-1]]
+    return jnp.mean((jnp.sum((p - goal.center) ** 2, -1) <= goal.radius**2).astype(jnp.float32))
+
+
+def goal_overlap(particles: jax.Array, radius: float | jax.Array, *, goal_dim: int | None = None,
+                 bandwidth: float | jax.Array | None = None, iterations: int = 20,
+                 num_seeds: int = 8) -> jax.Array:
+    """``p_success`` of a belief (Fig. 2 right, Alg. 2 line 15): the goal ball of ``radius`` moved to
+    the densest particle cluster (mean-shift), and the fraction of particles (M, n) inside it.
+
+    ``bandwidth`` of the Gaussian kernel defaults to ``radius``.
+    """
+    p = particles[:, : goal_dim or particles.shape[-1]]
+    mode, _ = mean_shift_mode(p, bandwidth=radius if bandwidth is None else bandwidth,
+                              iterations=iterations, num_seeds=num_seeds)
+    return goal_fraction(p, Goal(mode, jnp.asarray(radius)))

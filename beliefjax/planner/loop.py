@@ -1,0 +1,233 @@
+"""The anytime loop of ROBUST (Alg. 2 line 4): a thin Python ``while`` around one compiled step.
+
+Host/device traffic: the models, the env params and the tree go to the device once; each loop turn
+dispatches one compiled call (``iterations_per_call`` steps) without waiting for it. Every
+``sync_every`` calls the host pulls one 6-float summary (iteration, tree size, best cost,
+exhausted/full, solutions, expansions); that is the only read during planning, and it also bounds how
+far dispatch runs ahead of the device, so the deadline is honoured to within ``sync_every`` calls.
+A solution's time is the time of the check that first saw it (an upper bound, finer with a smaller
+``sync_every``). At the end the best path is read back once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import time
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from beliefjax.env import Env, Goal
+from beliefjax.models.base import BeliefModel
+from beliefjax.planner.config import PlannerConfig
+from beliefjax.planner.search import Problem, init_tree, run_steps
+from beliefjax.planner.tree import Tree, summary
+from beliefjax.types import Belief
+
+_run_steps = jax.jit(run_steps, static_argnames=("static", "env"), donate_argnames=("tree",))
+_init_tree = jax.jit(init_tree, static_argnames=("static",))
+_summary = jax.jit(summary)
+
+
+@dataclasses.dataclass
+class PlanResult:
+    """What ``plan`` returns, as host (numpy) data. T = number of actions of the best path.
+
+    actions (T, m); means (T + 1, n), particles (T + 1, M, n), p_valid / p_success / goal_fraction
+    (T + 1,) of the path's nodes (bottleneck values); solutions: every improvement as
+    ``{time, iteration, cost}``; times in seconds from the start of planning (compilation excluded,
+    reported as ``compile_time``).
+    """
+
+    solved: bool
+    actions: np.ndarray
+    means: np.ndarray
+    particles: np.ndarray
+    p_valid: np.ndarray
+    p_success: np.ndarray
+    goal_fraction: np.ndarray
+    cost: float
+    solutions: list[dict[str, float]]
+    iterations: int
+    expansions: int
+    tree_size: int
+    wall_time: float
+    compile_time: float
+    stop_reason: str
+    pruned: dict[str, int]
+    config: dict[str, Any]
+    device: str
+    tree_means: np.ndarray = dataclasses.field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+    tree_parents: np.ndarray = dataclasses.field(repr=False, default_factory=lambda: np.zeros((0,), np.int32))
+
+    @property
+    def first_solution_time(self) -> float | None:
+        return self.solutions[0]["time"] if self.solutions else None
+
+    @property
+    def final_solution_time(self) -> float | None:
+        return self.solutions[-1]["time"] if self.solutions else None
+
+    @property
+    def first_solution_cost(self) -> float | None:
+        return self.solutions[0]["cost"] if self.solutions else None
+
+    def stats(self) -> dict[str, Any]:
+        """The scalar statistics, JSON-ready."""
+        return dict(
+            solved=self.solved, path_length=self.cost if self.solved else None, num_actions=len(self.actions),
+            initial_solution_time=self.first_solution_time, final_solution_time=self.final_solution_time,
+            initial_path_length=self.first_solution_cost, final_path_length=self.cost if self.solved else None,
+            solutions=self.solutions, iterations=self.iterations, expansions=self.expansions,
+            tree_size=self.tree_size, wall_time=self.wall_time, compile_time=self.compile_time,
+            stop_reason=self.stop_reason, pruned=self.pruned, device=self.device,
+            path_p_valid=float(self.p_valid[-1]) if self.solved else None,
+            path_p_success=float(self.p_success[-1]) if self.solved else None,
+            path_goal_fraction=float(self.goal_fraction[-1]) if self.solved else None,
+        )
+
+
+def make_problem(model: BeliefModel, env: Env, env_params: Any, goal: Goal) -> Problem:
+    return Problem(model=model, env_params=env_params, goal=goal, space=env.action_space(env_params),
+                   goal_dim=env.goal_dim)
+
+
+def planning_goal(env: Env, env_params: Any, config: PlannerConfig, goal: Goal | None = None) -> Goal:
+    """The env's goal (or ``goal``) with the planning radius of ``config``; checked to be valid."""
+    goal = env.goal(env_params) if goal is None else goal
+    radius = config.goal_radius if config.goal_radius is not None else float(goal.radius)
+    center = np.asarray(goal.center, np.float32)
+    if center.shape != (env.goal_dim,) or not np.all(np.isfinite(center)):
+        raise ValueError(f"planner: goal center {center.tolist()} must be {env.goal_dim} finite numbers")
+    in_ws = getattr(env, "in_workspace", None)
+    if in_ws is not None and env.goal_dim == env.state_dim and not bool(in_ws(env_params, jnp.asarray(center))):
+        raise ValueError(f"planner: goal center {center.tolist()} lies outside the workspace of env {env.name!r}")
+    return Goal(jnp.asarray(center), jnp.asarray(radius, jnp.float32))
+
+
+def start_belief(env: Env, env_params: Any, config: PlannerConfig, *, key: jax.Array) -> Belief:
+    """b_0 with ``config.particles`` particles; collapsed to the mean of 1024 draws for configs that
+    never spread it (STANDARD, MEAN-ONLY), so that their start is the start distribution's mean."""
+    if config.deterministic or config.mean_only:
+        b = env.initial_belief(env_params, 1024, key=key)
+        return Belief(jnp.broadcast_to(b.mean(), (config.particles, env.state_dim)))
+    return env.initial_belief(env_params, config.particles, key=key)
+
+
+def plan(model: BeliefModel, env: Env, belief: Belief, config: PlannerConfig, *, key: jax.Array | None = None,
+         env_params: Any = None, goal: Goal | None = None, progress: bool = False) -> PlanResult:
+    """Run ROBUST / MEAN-ONLY / STANDARD from belief b_0 (particles (M, n)) until the time limit,
+    the iteration budget, a full tree, or no node left to expand. Returns the best action sequence."""
+    if not isinstance(config, PlannerConfig):
+        raise TypeError(f"planner: config must be a PlannerConfig, not {type(config).__name__}")
+    env_params = env.default_params() if env_params is None else env_params
+    goal = planning_goal(env, env_params, config, goal)
+    particles = jnp.asarray(belief.particles, jnp.float32)
+    if particles.shape != (config.particles, env.state_dim):
+        raise ValueError(f"planner: the start belief has particles of shape {tuple(particles.shape)}, the config "
+                         f"asks for ({config.particles}, {env.state_dim}) (particles, state_dim)")
+    key = jax.random.key(config.seed) if key is None else key
+    static, sp = config.static(), config.step_params(float(goal.radius))
+    problem = make_problem(model, env, env_params, goal)
+    run = functools.partial(_run_steps, static=static, env=env)
+
+    # Compile (or fetch from the cache) on a throwaway tree, outside the clock.
+    t_c = time.monotonic()
+    warm = run(_init_tree(problem, Belief(particles), sp, static=static, key=key), problem, sp)
+    jax.block_until_ready(warm)
+    del warm
+    compile_time = time.monotonic() - t_c
+
+    tree = _init_tree(problem, Belief(particles), sp, static=static, key=key)
+    t0 = time.monotonic()
+    deadline = t0 + config.time_limit
+    solutions: list[dict[str, float]] = []
+    seen_solutions, calls, stop_reason = 0, 0, "time_limit"
+    bar = _progress(config, progress)
+
+    def check(now: float) -> np.ndarray:
+        nonlocal seen_solutions
+        s = np.asarray(_summary(tree))
+        n_sol = int(s[4])
+        if n_sol > seen_solutions:
+            sol_it = np.asarray(tree.sol_iteration)
+            sol_cost = np.asarray(tree.sol_cost)
+            for i in range(seen_solutions, min(n_sol, len(sol_it))):
+                solutions.append(dict(time=now - t0, iteration=int(sol_it[i]), cost=float(sol_cost[i])))
+            seen_solutions = n_sol
+        bar.update(int(s[0]) - bar.n)
+        bar.set_postfix(nodes=int(s[1]), best=f"{s[2]:.3f}", refresh=False)
+        return s
+
+    # The root itself may already satisfy the goal test.
+    s = check(t0)
+    while True:
+        if s[3]:
+            stop_reason = "tree_full" if s[1] >= config.capacity else "exhausted"
+            break
+        if config.stop_at_first_solution and s[4] > 0:
+            stop_reason = "first_solution"
+            break
+        if config.max_iterations is not None and calls * config.iterations_per_call >= config.max_iterations:
+            stop_reason = "max_iterations"
+            break
+        if time.monotonic() >= deadline:
+            stop_reason = "time_limit"
+            break
+        tree = run(tree, problem, sp)
+        calls += 1
+        if calls % config.sync_every == 0:
+            s = check(time.monotonic())
+        else:
+            s = np.array([0, 0, 0, 0, s[4], 0])  # no device read: keep the last known solution count
+    s = check(time.monotonic())
+    wall = time.monotonic() - t0
+    bar.close()
+    return _result(tree, s, solutions, config, wall, compile_time, stop_reason)
+
+
+def _result(tree: Tree, s: np.ndarray, solutions, config: PlannerConfig, wall: float, compile_time: float,
+            stop_reason: str) -> PlanResult:
+    size = int(s[1])
+    best = int(np.asarray(tree.best_node))
+    parents = np.asarray(tree.parent[:size])
+    path = []
+    node = best
+    while node >= 0:
+        path.append(node)
+        node = int(parents[node])
+    path = path[::-1]
+    idx = jnp.asarray(np.asarray(path, np.int32))
+    m = tree.action.shape[-1]
+    if path:
+        get = lambda a: np.asarray(a[idx])  # noqa: E731
+        actions = get(tree.action)[1:]
+        means, particles = get(tree.mean), get(tree.particles)
+        p_valid, p_success, frac = get(tree.p_valid), get(tree.p_success), get(tree.goal_fraction)
+        cost = float(np.asarray(tree.cost[best]))
+    else:
+        n, mp = tree.mean.shape[-1], tree.particles.shape[1]
+        actions, means, particles = np.zeros((0, m)), np.zeros((0, n)), np.zeros((0, mp, n))
+        p_valid = p_success = frac = np.zeros((0,))
+        cost = float("nan")
+    return PlanResult(
+        solved=bool(path), actions=actions, means=means, particles=particles, p_valid=p_valid,
+        p_success=p_success, goal_fraction=frac, cost=cost, solutions=solutions,
+        iterations=int(np.asarray(tree.iteration)), expansions=int(np.asarray(tree.expansions)),
+        tree_size=size, wall_time=wall, compile_time=compile_time, stop_reason=stop_reason,
+        pruned=dict(validity=int(np.asarray(tree.pruned_validity)), success=int(np.asarray(tree.pruned_success)),
+                    cost=int(np.asarray(tree.pruned_cost)), dominated=int(np.asarray(tree.pruned_dominated)),
+                    tree_full=int(np.asarray(tree.dropped_full))),
+        config=dataclasses.asdict(config), device=str(jax.devices()[0].device_kind),
+        tree_means=np.asarray(tree.mean[:size]), tree_parents=parents,
+    )
+
+
+def _progress(config: PlannerConfig, enabled: bool):
+    from tqdm.auto import tqdm
+
+    return tqdm(total=config.max_iterations, disable=not enabled, unit="it", desc=f"plan {config.algorithm}",
+                dynamic_ncols=True, leave=False)

@@ -1,0 +1,136 @@
+"""The ROBUST planner (Alg. 2) and its MEAN-ONLY / STANDARD configurations, on CPU, small."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import beliefjax
+from beliefjax.belief import goal_fraction, goal_overlap
+from beliefjax.env import Goal, Obstacles
+from beliefjax.models import BeliefModel, EnvTransitionModel, EnvValidityModel
+from beliefjax.planner import PlannerConfig, plan, start_belief, trace_count
+from beliefjax.rollout import rollout
+
+
+def _setup(env):
+    params = env.default_params()
+    return BeliefModel(EnvTransitionModel(env, num_moment_samples=32), EnvValidityModel(env), params, params), params
+
+
+def _plan(env, algorithm="robust", goal=None, params=None, **kw):
+    model, p = _setup(env)
+    params = p if params is None else params
+    model = model.replace(transition_params=params, validity_params=params)
+    base = dict(capacity=1024, time_limit=20.0) | ({} if algorithm == "standard" else dict(particles=32))
+    cfg = PlannerConfig.preset(algorithm, **(base | kw))
+    b0 = start_belief(env, params, cfg, key=jax.random.key(cfg.seed))
+    return plan(model, env, b0, cfg, env_params=params, goal=goal), cfg, params
+
+
+def test_finds_path_on_obstacle_free_map():
+    env = beliefjax.make("point2d", corridors=[])  # no noise, no failures, no obstacles
+    res, cfg, params = _plan(env, stop_at_first_solution=True)
+    assert res.solved and res.stop_reason == "first_solution"
+    goal = env.goal(params)
+    assert np.linalg.norm(res.means[-1] - np.asarray(goal.center)) < float(goal.radius)
+    # 1.9 apart with steps of 0.1 (diagonals 0.14): at least 19 actions, and not a wild detour.
+    assert 19 <= len(res.actions) <= 30
+    ro = rollout(env, res.actions, key=jax.random.key(1), num_rollouts=200, reach_radius=0.1)
+    assert ro.valid_rate == 1.0 and ro.reached_rate > 0.95
+    assert res.first_solution_time is not None and res.first_solution_time <= res.wall_time + 1e-6
+
+
+def test_batched_expansion_finds_path():
+    env = beliefjax.make("point2d", corridors=[])
+    res, _, _ = _plan(env, batch=4, stop_at_first_solution=True)
+    assert res.solved
+    assert res.expansions > res.iterations  # several pairs per step
+
+
+def test_robust_path_respects_delta_and_kappa():
+    # Goal in the top corridor {low noise, high p_valid}: the straight way crosses the corridors of
+    # per-step success 0.97 (pruned by delta = 0.99) and of high noise (pruned by kappa).
+    env = beliefjax.make("point2d", goal_center=(0.05, 0.7))  # on the lattice of steps from the start
+    res, cfg, params = _plan(env, particles=128, capacity=4096, stop_at_first_solution=True, delta=0.99,
+                             kappa=0.9, goal_radius=0.08, time_limit=60.0)
+    assert res.solved
+    assert np.all(res.p_valid >= cfg.delta) and np.all(res.p_success >= cfg.kappa)
+    assert np.all(np.diff(res.p_valid) <= 0) and np.all(np.diff(res.p_success) <= 0)  # bottlenecks
+    # Recompute each node's overlap from its returned particles, and the final goal test.
+    for x in res.particles:
+        assert float(goal_overlap(jnp.asarray(x), 0.08)) >= cfg.kappa - 1e-6
+    assert float(goal_fraction(jnp.asarray(res.particles[-1]), Goal(jnp.array([0.05, 0.7]), jnp.array(0.08)))) \
+        >= cfg.kappa
+    # No node of the path sits in a corridor that fails the per-step delta (y < 0.5 with |x| <= 0.8),
+    # except the last one on the way out, since p_s is that of the state a step starts from.
+    mids = res.means[:-1]
+    in_bad = (np.abs(mids[:, 0]) <= 0.8) & (mids[:, 1] < 0.5)
+    assert not np.any(in_bad)
+
+
+def test_hundred_iterations_on_growing_tree_compile_once():
+    env = beliefjax.make("point2d")
+    before = trace_count()
+    # A capacity no other test uses, so the first plan must compile.
+    res, _, _ = _plan(env, capacity=777, max_iterations=100, time_limit=60.0, sync_every=3)
+    assert res.iterations == 100 and res.stop_reason == "max_iterations"
+    assert res.tree_size > 20  # the tree grew
+    assert trace_count() - before == 1
+    # Other device parameters (delta, kappa, temperature, seed) reuse the compiled step.
+    res2, _, _ = _plan(env, capacity=777, max_iterations=100, time_limit=60.0, sync_every=3, delta=0.95,
+                       kappa=0.8, selection_temperature=1.0, seed=5)
+    assert trace_count() - before == 1
+    assert res2.iterations == 100
+
+
+def test_unreachable_goal_returns_unsolved_within_time_limit():
+    env = beliefjax.make("point2d", corridors=[])
+    params = env.default_params()
+    # Walls (thicker than a step, so no step jumps them) close the corner around the goal (0.95, -0.9)
+    # together with the workspace edges.
+    lo = np.array([[0.55, -1.0], [0.55, -0.7]], np.float32)
+    hi = np.array([[0.75, -0.5], [1.1, -0.5]], np.float32)
+    frame = Obstacles(jnp.asarray(lo), jnp.asarray(hi), jnp.zeros((0, 2)), jnp.zeros((0,)))
+    params = params.replace(obstacles=frame)
+    limit = 4.0
+    res, _, _ = _plan(env, params=params, time_limit=limit, capacity=4096)
+    assert not res.solved and len(res.actions) == 0
+    assert res.stop_reason in ("time_limit", "exhausted")
+    assert res.wall_time < limit + 2.0
+
+
+def test_standard_and_mean_only_are_configurations():
+    env = beliefjax.make("point2d", corridors=[])
+    std, cfg, _ = _plan(env, "standard", stop_at_first_solution=True)
+    assert cfg.particles == 1 and std.solved and std.particles.shape[1] == 1
+    assert set(np.unique(std.p_valid)) <= {0.0, 1.0}
+    mo, cfg, _ = _plan(env, "mean_only", stop_at_first_solution=True)
+    assert mo.solved
+    spread = np.ptp(mo.particles, axis=1)  # collapsed: every node's particles coincide
+    assert np.all(spread[1:] < 1e-6)
+
+
+@pytest.mark.parametrize("bad, match", [
+    (dict(delta=0.0), "delta"), (dict(delta=1.5), "delta"), (dict(kappa=-0.1), "kappa"),
+    (dict(kappa=1.01), "kappa"), (dict(particles=0), "particles"), (dict(capacity=1), "capacity"),
+    (dict(time_limit=0), "time_limit"), (dict(algorithm="fast"), "algorithm"), (dict(batch=0), "batch"),
+])
+def test_bad_configs_raise(bad, match):
+    with pytest.raises(ValueError, match=match):
+        PlannerConfig(**bad)
+
+
+def test_goal_outside_workspace_and_wrong_belief_raise():
+    env = beliefjax.make("point2d")
+    model, params = _setup(env)
+    cfg = PlannerConfig.preset("robust", particles=8, capacity=64, time_limit=1.0)
+    b0 = start_belief(env, params, cfg, key=jax.random.key(0))
+    with pytest.raises(ValueError, match="outside the workspace"):
+        plan(model, env, b0, cfg, goal=Goal(jnp.array([3.0, 0.0]), jnp.array(0.1)))
+    with pytest.raises(ValueError, match="particles of shape"):
+        plan(model, env, start_belief(env, params, PlannerConfig(particles=4), key=jax.random.key(0)), cfg)
+    with pytest.raises(ValueError, match="unknown algorithm"):
+        PlannerConfig.preset("fastest")
+    with pytest.raises(ValueError, match="unknown field"):
+        PlannerConfig.preset("robust", particle=3)
