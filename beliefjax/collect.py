@@ -27,6 +27,9 @@ import numpy as np
 from beliefjax import data
 from beliefjax.env import Env, Params
 
+# Backends that run ``env.step`` through the generic vmapped path below ('mjx': the env's step is MJX).
+JAX_BACKENDS = ("jax", "mjx")
+
 
 @dataclasses.dataclass(frozen=True)
 class CollectConfig:
@@ -168,7 +171,7 @@ def collect(env: Env, out: str | Path, cfg: CollectConfig, *, params: Params | N
                         shards=[], counts=dict(transitions=0, episodes=0, failures=0), complete=False)
     shards = _verified_prefix(out, manifest)
     manifest["shards"] = shards
-    if cfg.backend == "jax":
+    if cfg.backend in JAX_BACKENDS:
         shard_fn = make_shard_fn(env, params, cfg, devices)
     else:
         shard_fn = functools.partial(env.collect_shard, params, cfg)  # type: ignore[attr-defined]

@@ -1,0 +1,334 @@
+"""The underactuated adaptive hand of Sec. 6.2, simulated in MuJoCo (MJX on the device, or native).
+
+State x (4,): the object's position in the hand plane (mm) and the two servo loads (N m), which
+[36] found sufficient under the quasi-static assumption; the simulator state keeps the full MuJoCo
+state (qpos, qvel, ctrl). An action u = (g1, g2), g in {-1, 0, 1}^2 without (0, 0), moves the servo
+targets by ``lam * u`` (plus servo noise), after which the hand settles for ``substeps`` physics
+steps. Failure: the object is dropped (falls out of the plane or leaves the region where it can be
+held) or a servo overloads. An episode starts from a grasp: both fingers close from the open pose on
+an object placed between them (with a random offset) and the grasp settles. The start belief is a
+Gaussian fitted to many grasps, as the paper does; the workspace is approximated from data
+(``envs.hand.workspace``). There is no analytic success probability: the planner uses a learned
+classifier.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from flax import struct
+from mujoco import mjx
+
+from beliefjax.env import ActionSpace, Env, Goal, Obstacles, as_array, dataclass_from_overrides
+from beliefjax.types import Belief
+from envs.hand import layout as L
+from envs.hand import native
+from envs.hand.workspace import Workspace
+
+# The start belief fitted to 2,000 native grasps of the default configuration
+# (python experiments/hand/fit_belief.py; docs/hand.md). tests/test_hand.py refits it from fresh grasps.
+B0_MEAN = (0.00711734, 84.3576, 0.0638668, 0.0638528)
+B0_COV = (
+    (0.254472, -0.0080143, 0.000226693, -0.000271658),
+    (-0.0080143, 1.39443, 0.00149685, 0.00151279),
+    (0.000226693, 0.00149685, 1.15721e-05, 1.11284e-05),
+    (-0.000271658, 0.00151279, 1.11284e-05, 1.16611e-05),
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class HandConfig:
+    model_file: str = "adaptive_hand.xml"  # a file in models/, or a path
+    lam: float = 0.02  # servo step of one action, rad
+    servo_noise: float = 0.002  # std of each servo's executed step, rad
+    substeps: int = 50  # physics steps an action settles for (x timestep 2 ms = 0.1 s)
+    grasp_target: float = 0.25  # servo angle the grasp closes to, rad
+    grasp_target_std: float = 0.01  # per-servo spread of the grasp target (calibration), rad
+    close_steps: int = 150  # grasp: servo ramp, physics steps
+    settle_steps: int = 100  # grasp: settling with the object supported
+    release_steps: int = 100  # grasp: settling after the support lets go
+    start_mean: tuple[float, float] = (0.0, 85.0)  # where the object is placed for a grasp, mm
+    start_jitter: tuple[float, float] = (2.0, 2.0)  # uniform offset half-widths, mm
+    load_max: float = 0.25  # a servo overloads above this load, N m
+    drop_depth: float = 5.0  # the object counts as dropped this far below the plane, mm
+    plane_low: tuple[float, float] = (-50.0, 0.0)  # in-plane box where the object can be held, mm
+    plane_high: tuple[float, float] = (50.0, 130.0)
+    b0_mean: tuple[float, ...] = B0_MEAN
+    b0_cov: tuple[tuple[float, ...], ...] = B0_COV
+    goal_center: tuple[float, float] = (10.0, 84.0)  # mm
+    goal_radius: float = 2.0  # mm
+    native_threads: int = 0  # threads of the native backend; 0: one per available core
+
+    def __post_init__(self):
+        def positive(name, integer=False):
+            v = getattr(self, name)
+            ok = (isinstance(v, int) and not isinstance(v, bool)) if integer else isinstance(v, (int, float))
+            if not ok or v <= 0:
+                raise ValueError(f"hand: {name} = {v!r} must be a positive {'integer' if integer else 'number'}")
+
+        for name in ("substeps", "close_steps", "settle_steps", "release_steps"):
+            positive(name, integer=True)
+        for name in ("lam", "grasp_target", "load_max", "drop_depth", "goal_radius"):
+            positive(name)
+        for name in ("servo_noise", "grasp_target_std"):
+            if not isinstance(getattr(self, name), (int, float)) or getattr(self, name) < 0:
+                raise ValueError(f"hand: {name} = {getattr(self, name)!r} must be a number >= 0")
+        for name in ("start_mean", "start_jitter", "plane_low", "plane_high", "goal_center"):
+            if np.shape(getattr(self, name)) != (2,):
+                raise ValueError(f"hand: {name} = {getattr(self, name)!r} must be two numbers (x, y) in mm")
+        if np.any(np.asarray(self.start_jitter) < 0):
+            raise ValueError(f"hand: start_jitter = {self.start_jitter} must be >= 0")
+        if np.any(np.asarray(self.plane_low) >= np.asarray(self.plane_high)):
+            raise ValueError(f"hand: plane_low {self.plane_low} must be below plane_high {self.plane_high}")
+        if np.shape(self.b0_mean) != (4,) or np.shape(self.b0_cov) != (4, 4):
+            raise ValueError(f"hand: b0_mean must have 4 entries and b0_cov be 4 x 4, got shapes "
+                             f"{np.shape(self.b0_mean)} and {np.shape(self.b0_cov)}")
+        cov = np.asarray(self.b0_cov, np.float64)
+        if not np.allclose(cov, cov.T) or np.any(np.linalg.eigvalsh(cov) <= 0):
+            raise ValueError("hand: b0_cov must be symmetric positive definite")
+        if not isinstance(self.native_threads, int) or self.native_threads < 0:
+            raise ValueError(f"hand: native_threads = {self.native_threads!r} must be an integer >= 0")
+
+    @property
+    def grasp_steps(self) -> tuple[int, int, int]:
+        return self.close_steps, self.settle_steps, self.release_steps
+
+
+@struct.dataclass
+class HandParams:
+    """The numbers of the hand: the MJX model itself and the task constants (positions in mm,
+    loads in N m, servo angles in rad)."""
+
+    model: mjx.Model
+    lam: jax.Array
+    servo_noise: jax.Array
+    grasp_target: jax.Array
+    grasp_target_std: jax.Array
+    start_mean: jax.Array  # (2,)
+    start_jitter: jax.Array  # (2,)
+    load_max: jax.Array
+    drop_depth: jax.Array
+    plane_low: jax.Array  # (2,)
+    plane_high: jax.Array  # (2,)
+    b0_mean: jax.Array  # (4,)
+    b0_cov: jax.Array  # (4, 4)
+    goal: Goal
+    obstacles: Obstacles
+    workspace: Workspace | None = None
+
+    def task(self, xp: Any = jnp) -> dict:
+        """The constants the shared formulas of ``envs.hand.layout`` read."""
+        names = ("lam", "servo_noise", "grasp_target", "grasp_target_std", "start_mean", "start_jitter",
+                 "load_max", "drop_depth", "plane_low", "plane_high")
+        if xp is np:
+            return {n: np.asarray(getattr(self, n), np.float64) for n in names}
+        return {n: getattr(self, n) for n in names}
+
+
+@struct.dataclass
+class HandState:
+    """The simulator state: MuJoCo's qpos (nq,), qvel (nv,) and the controls ctrl (nu,)."""
+
+    qpos: jax.Array
+    qvel: jax.Array
+    ctrl: jax.Array
+
+
+_GRID = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)], np.float32)
+
+
+def load_model(model_file: str) -> mujoco.MjModel:
+    """The host ``MjModel`` of a file in ``models/`` or of a path."""
+    import models
+
+    p = Path(model_file)
+    path = p if p.is_file() else models.path(model_file)
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as e:
+        raise ValueError(f"hand: cannot load MJCF {path}: {e}") from None
+
+
+@dataclasses.dataclass(frozen=True)
+class Hand(Env):
+    config: HandConfig = HandConfig()
+    name: str = "hand"
+    mj_model: mujoco.MjModel = dataclasses.field(init=False, repr=False, compare=False)
+    layout: L.Layout = dataclasses.field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        m = load_model(self.config.model_file)
+        object.__setattr__(self, "mj_model", m)
+        object.__setattr__(self, "layout", L.Layout.of(m, source=self.config.model_file))
+
+    @property
+    def state_dim(self) -> int:
+        return 4
+
+    @property
+    def goal_dim(self) -> int:
+        return 2
+
+    # -- parameters ----------------------------------------------------------------------------
+    def default_params(self) -> HandParams:
+        c = self.config
+        return HandParams(
+            model=mjx.put_model(self.mj_model),
+            lam=as_array(c.lam), servo_noise=as_array(c.servo_noise), grasp_target=as_array(c.grasp_target),
+            grasp_target_std=as_array(c.grasp_target_std),
+            start_mean=as_array(c.start_mean), start_jitter=as_array(c.start_jitter),
+            load_max=as_array(c.load_max), drop_depth=as_array(c.drop_depth),
+            plane_low=as_array(c.plane_low), plane_high=as_array(c.plane_high),
+            b0_mean=as_array(c.b0_mean), b0_cov=as_array(c.b0_cov),
+            goal=Goal(as_array(c.goal_center), as_array(c.goal_radius)),
+            obstacles=Obstacles.none(2),
+        )
+
+    def action_space(self, params: HandParams) -> ActionSpace:
+        return ActionSpace(-jnp.ones(2, jnp.float32), jnp.ones(2, jnp.float32), jnp.asarray(_GRID))
+
+    def goal(self, params: HandParams) -> Goal:
+        return params.goal
+
+    def obstacles(self, params: HandParams) -> Obstacles:
+        return params.obstacles
+
+    def is_valid(self, params: HandParams, x: jax.Array) -> jax.Array:
+        """Inside the in-plane box, inside the data workspace when one is set, outside obstacles."""
+        p = x[..., :2]
+        ok = jnp.all((p >= params.plane_low) & (p <= params.plane_high)) & ~params.obstacles.contains(p)
+        if params.workspace is not None:
+            ok = ok & params.workspace.contains(p)
+        return ok
+
+    # -- dynamics (MJX) ------------------------------------------------------------------------
+    def simulate(self, params: HandParams, s: HandState, ctrl: jax.Array, num_steps: int | None = None) -> HandState:
+        """Physics steps from s: ``ctrl`` (K, nu) one control per step, or (nu,) held for ``num_steps``."""
+        model = params.model
+        d = mjx.make_data(model).replace(qpos=s.qpos, qvel=s.qvel)
+        if ctrl.ndim == 1:
+            def body(d, _):
+                return mjx.step(model, d), None
+
+            d, _ = jax.lax.scan(body, d.replace(ctrl=ctrl), None, length=num_steps)
+            return HandState(d.qpos, d.qvel, ctrl)
+
+        def body_seq(d, c):
+            return mjx.step(model, d.replace(ctrl=c)), None
+
+        d, _ = jax.lax.scan(body_seq, d, ctrl)
+        return HandState(d.qpos, d.qvel, ctrl[-1])
+
+    def placed(self, params: HandParams, start_mm: jax.Array) -> HandState:
+        """The open hand at rest with the object placed at ``start_mm`` (2,)."""
+        lay = self.layout
+        qpos0 = params.model.qpos0
+        qpos = qpos0.at[lay.obj_qadr[:2]].set(start_mm / 1000.0 - jnp.asarray(lay.obj_offset[:2], qpos0.dtype))
+        return HandState(qpos, jnp.zeros(lay.nv, qpos0.dtype), jnp.zeros(lay.nu, qpos0.dtype))
+
+    def grasp(self, params: HandParams, start_mm: jax.Array, targets: jax.Array) -> HandState:
+        """The grasp procedure for an object placed at ``start_mm`` (2,), closing the servos to
+        ``targets`` (2,) (see ``layout.grasp_schedule``)."""
+        sched = L.grasp_schedule(jnp, self.layout, targets, *self.config.grasp_steps)
+        return self.simulate(params, self.placed(params, start_mm), sched.astype(params.model.qpos0.dtype))
+
+    def init_state(self, params: HandParams, *, key: jax.Array) -> HandState:
+        """A grasp of the object placed uniformly within ``start_jitter`` of ``start_mean``, with
+        servo targets ``grasp_target`` plus Gaussian ``grasp_target_std`` each."""
+        k_start, k_target = jax.random.split(key)
+        start = params.start_mean + params.start_jitter * jax.random.uniform(k_start, (2,), minval=-1.0, maxval=1.0)
+        targets = params.grasp_target + params.grasp_target_std * jax.random.normal(k_target, (2,))
+        return self.grasp(params, start, targets)
+
+    def step(self, params: HandParams, s: HandState, u: jax.Array, *, key: jax.Array) -> tuple[HandState, jax.Array]:
+        noise = params.servo_noise * jax.random.normal(key, (2,))
+        ctrl = L.servo_targets(jnp, self.layout, params.task(), s.ctrl, u, noise)
+        s_next = self.simulate(params, s.replace(ctrl=ctrl), ctrl, self.config.substeps)
+        return s_next, self.failed(params, s_next)
+
+    def failed(self, params: HandParams, s: HandState) -> jax.Array:
+        return L.failed(jnp, self.layout, L.actuator_arrays(params.model), params.task(), s.qpos, s.qvel, s.ctrl)
+
+    def observe(self, params: HandParams, s: HandState) -> jax.Array:
+        return L.observe(jnp, self.layout, L.actuator_arrays(params.model), s.qpos, s.qvel, s.ctrl)
+
+    def object_position(self, params: HandParams, s: HandState) -> jax.Array:
+        """(3,) object position (mm), including its height relative to the plane."""
+        return L.object_position_mm(jnp, self.layout, s.qpos)
+
+    # -- beliefs -------------------------------------------------------------------------------
+    def initial_belief(self, params: HandParams, num_particles: int, *, key: jax.Array) -> Belief:
+        """b_0: ``num_particles`` draws of the Gaussian fitted to grasps (``b0_mean``, ``b0_cov``)."""
+        # a square root of b0_cov by eigendecomposition: robust where grasps leave it nearly flat
+        w, v = jnp.linalg.eigh(params.b0_cov)
+        root = v * jnp.sqrt(jnp.clip(w, 0.0))
+        z = jax.random.normal(key, (num_particles, 4))
+        return Belief(params.b0_mean + z @ root.T)
+
+    # -- collection ----------------------------------------------------------------------------
+    def collect_backends(self) -> tuple[str, ...]:
+        """'mjx': the generic vmapped path of ``beliefjax.collect`` on MJX; 'native': MuJoCo on CPU threads."""
+        return ("mjx", "native")
+
+    def native_sim(self) -> native.NativeSim:
+        return native.NativeSim(self.mj_model, self.config.native_threads)
+
+    def collect_shard(self, params: HandParams, cfg: Any, shard_index: int) -> dict[str, np.ndarray]:
+        """One shard on the native backend: (E, T, ...) arrays x, u, x_next, failed, alive.
+
+        Simulates ``self.mj_model`` (``params.model`` is its MJX copy; the task constants come from params).
+        """
+        with self.native_sim() as sim:
+            return native.collect_shard(sim, self.layout, params.task(np), self.config.grasp_steps,
+                                        self.config.substeps, _GRID.astype(np.float64), cfg.seed, shard_index,
+                                        cfg.episodes_per_shard, cfg.episode_length, cfg.max_hold)
+
+    def grasps_native(self, params: HandParams, num: int, seed: int, sim: native.NativeSim | None = None):
+        """``num`` grasps on the native backend: (qpos, qvel, ctrl) arrays and their observations (num, 4)."""
+        rng = np.random.default_rng(np.random.SeedSequence([seed, 0x6a5]))
+        p = params.task(np)
+        own = sim is None
+        sim = self.native_sim() if own else sim
+        try:
+            qpos, qvel, ctrl = native.grasp(sim, self.layout, self.config.grasp_steps,
+                                            *native.sample_grasps(rng, p, num))
+        finally:
+            if own:
+                sim.close()
+        x = L.observe(np, self.layout, L.actuator_arrays(self.mj_model), qpos, qvel, ctrl)
+        return (qpos, qvel, ctrl), x
+
+
+def fit_initial_belief(env: Hand, params: HandParams, num_grasps: int = 2000, seed: int = 0):
+    """Fit b_0 as the paper does: a Gaussian over the states of ``num_grasps`` grasps (native backend).
+
+    Returns (mean (4,), cov (4, 4), held fraction); grasps that dropped the object are left out.
+    """
+    (qpos, qvel, ctrl), x = env.grasps_native(params, num_grasps, seed)
+    fail = L.failed(np, env.layout, L.actuator_arrays(env.mj_model), params.task(np), qpos, qvel, ctrl)
+    held = x[~fail]
+    if len(held) < 2:
+        raise RuntimeError(f"hand: only {len(held)} of {num_grasps} grasps held the object; check the config")
+    return held.mean(0), np.cov(held, rowvar=False), float(len(held) / num_grasps)
+
+
+def _config_from(overrides: dict[str, Any]) -> HandConfig:
+    kw = dict(overrides)
+    kw.pop("name", None)
+    for f in ("start_mean", "start_jitter", "plane_low", "plane_high", "goal_center", "b0_mean"):
+        if f in kw:
+            kw[f] = tuple(float(v) for v in kw[f])
+    if "b0_cov" in kw:
+        kw["b0_cov"] = tuple(tuple(float(v) for v in row) for row in kw["b0_cov"])
+    return dataclass_from_overrides(HandConfig, HandConfig(), kw, "hand config")
+
+
+def make_hand(**overrides: Any) -> Hand:
+    """The hand with the default configuration; any ``HandConfig`` field can be overridden."""
+    return Hand(_config_from(overrides))
