@@ -39,6 +39,10 @@ class CollectConfig:
     episode_length: int = 100
     max_hold: int = 10
     backend: str = "jax"
+    # Episodes each device simulates at once (0: its whole share of the shard). A fixed chunk makes the
+    # per-device program the same for every device count, so float results that depend on the batch
+    # shape (MJX's batched linear algebra does) come out bit-identical on 1, 2 or 8 devices.
+    chunk: int = 0
 
     def __post_init__(self):
         for name in ("transitions", "episodes_per_shard", "episode_length", "max_hold"):
@@ -47,6 +51,8 @@ class CollectConfig:
                 raise ValueError(f"collect: {name} = {v!r} must be a positive integer")
         if not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"collect: seed = {self.seed!r} must be a non-negative integer")
+        if not isinstance(self.chunk, int) or isinstance(self.chunk, bool) or self.chunk < 0:
+            raise ValueError(f"collect: chunk = {self.chunk!r} must be a non-negative integer")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -86,18 +92,32 @@ def episode_keys(seed: int, shard: int, num_episodes: int) -> jax.Array:
 def make_shard_fn(env: Env, params: Params, cfg: CollectConfig, devices: Sequence[jax.Device] | None = None):
     """A function ``shard -> dict of (E, T, ...) numpy arrays`` on the ``jax`` backend.
 
-    The episode axis is sharded over ``devices`` (default: all local devices) through a 1-D mesh.
+    The episode axis is sharded over ``devices`` (default: all local devices) through a 1-D mesh;
+    with ``cfg.chunk`` each device runs its share ``chunk`` episodes at a time (``lax.map``).
     """
     devices = list(devices or jax.local_devices())
     if cfg.episodes_per_shard % len(devices):
         raise ValueError(f"collect: episodes_per_shard = {cfg.episodes_per_shard} must be a multiple of "
                          f"the {len(devices)} devices it is sharded over")
     mesh = jax.sharding.Mesh(np.array(devices), ("episodes",))
-    sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("episodes"))
-    run = jax.jit(
-        jax.vmap(functools.partial(episode, env, params, episode_length=cfg.episode_length, max_hold=cfg.max_hold)),
-        in_shardings=sharding, out_shardings=sharding,
-    )
+    spec = jax.sharding.PartitionSpec("episodes")
+    sharding = jax.sharding.NamedSharding(mesh, spec)
+    one_batch = jax.vmap(functools.partial(episode, env, params, episode_length=cfg.episode_length,
+                                           max_hold=cfg.max_hold))
+    if cfg.chunk:
+        per_device = cfg.episodes_per_shard // len(devices)
+        if per_device % cfg.chunk:
+            raise ValueError(f"collect: chunk = {cfg.chunk} must divide the {per_device} episodes per device "
+                             f"(episodes_per_shard = {cfg.episodes_per_shard} over {len(devices)} devices)")
+
+        def local(keys):  # this device's share, chunk by chunk
+            out = jax.lax.map(one_batch, keys.reshape(-1, cfg.chunk))
+            return jax.tree.map(lambda a: a.reshape(-1, *a.shape[2:]), out)
+
+        # check_vma off: the episode carries device-invariant initial values (zeros) through its scans
+        run = jax.jit(jax.shard_map(local, mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False))
+    else:
+        run = jax.jit(one_batch, in_shardings=sharding, out_shardings=sharding)
     make_keys = jax.jit(functools.partial(episode_keys, cfg.seed, num_episodes=cfg.episodes_per_shard),
                         out_shardings=sharding)
 
@@ -242,7 +262,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError("collect: out=<directory> is required")
         c = to_container(cfg)
         ccfg = CollectConfig(**{k: c[k] for k in ("transitions", "seed", "episodes_per_shard",
-                                                   "episode_length", "max_hold", "backend")})
+                                                   "episode_length", "max_hold", "backend", "chunk")})
         env = env_from_config(cfg.env)
         manifest = collect(env, c["out"], ccfg, env_config=c["env"], progress=bool(c["progress"]))
     except ValueError as e:

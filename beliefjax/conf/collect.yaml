@@ -9,4 +9,6 @@ backend: jax            # jax (vmapped on the default devices); the hand also of
 episodes_per_shard: 2048
 episode_length: 100     # steps per episode at most; an episode also ends at its first failure
 max_hold: 10            # a random action is held for 1..max_hold steps, as the authors collected
+chunk: 0                # episodes per device at once (0: its whole share); fix it for MJX results that
+                        # are bit-identical on any device count
 progress: true
