@@ -44,6 +44,7 @@ class PlannerConfig:
     sync_every: int = 8                  # compiled calls between host checks of (solved, best cost)
     num_candidates: int = 8              # candidate actions per node for a continuous action space
     dominance_radius: float = 0.05       # prune nodes dominated within this radius (0: off); see search.py
+    predict_dominance: bool = True       # drop candidates whose predicted child is already dominated
     selection_temperature: float = 0.5   # SearchSelection: p ~ exp(-(cost + h) / temperature) ...
     selection_uniform: float = 0.05      # ... mixed with this weight of uniform, so never zero
     mean_shift_bandwidth: float | None = None  # Gaussian kernel bandwidth; None: the goal radius
@@ -108,7 +109,8 @@ class PlannerConfig:
             iterations_per_call=self.iterations_per_call, num_candidates=self.num_candidates,
             mean_only=self.mean_only, deterministic=self.deterministic,
             validity_threshold=self.validity_threshold, check_env_validity=self.check_env_validity,
-            filter_candidates=self.filter_candidates, mean_shift_iterations=self.mean_shift_iterations,
+            filter_candidates=self.filter_candidates, predict_dominance=self.predict_dominance,
+            mean_shift_iterations=self.mean_shift_iterations,
             mean_shift_seeds=self.mean_shift_seeds)
 
     def step_params(self, goal_radius: float) -> StepParams:
@@ -134,6 +136,7 @@ class StepStatic:
     validity_threshold: float | None
     check_env_validity: bool
     filter_candidates: bool
+    predict_dominance: bool
     mean_shift_iterations: int
     mean_shift_seeds: int
 

@@ -220,6 +220,7 @@ def _result(tree: Tree, s: np.ndarray, solutions, config: PlannerConfig, wall: f
         tree_size=size, wall_time=wall, compile_time=compile_time, stop_reason=stop_reason,
         pruned=dict(validity=int(np.asarray(tree.pruned_validity)), success=int(np.asarray(tree.pruned_success)),
                     cost=int(np.asarray(tree.pruned_cost)), dominated=int(np.asarray(tree.pruned_dominated)),
+                    skipped_dominated=int(np.asarray(tree.skipped_dominated)),
                     tree_full=int(np.asarray(tree.dropped_full))),
         config=dataclasses.asdict(config), device=str(jax.devices()[0].device_kind),
         tree_means=np.asarray(tree.mean[:size]), tree_parents=parents,

@@ -63,7 +63,9 @@ def dominance(a: dict[str, jax.Array], b: dict[str, jax.Array], radius: jax.Arra
     that Alg. 2 builds on, carried over to beliefs; without it a tree over a grid of actions fills up
     with copies of the same states. ``radius = 0`` turns it off.
     """
-    close = (radius > 0) & (jnp.sum((a["mean"][..., :goal_dim] - b["mean"][..., :goal_dim]) ** 2, -1) <= radius**2)
+    # Summed coordinate by coordinate: no trailing axis of size g in the (.., C) broadcast (faster on CPU).
+    d2 = sum((a["mean"][..., d] - b["mean"][..., d]) ** 2 for d in range(goal_dim))
+    close = (radius > 0) & (d2 <= radius**2)
     a_le = (a["cost"] <= b["cost"]) & (a["p_valid"] >= b["p_valid"]) & (a["p_success"] >= b["p_success"]) \
         & (a["spread"] <= b["spread"])
     b_le = (b["cost"] <= a["cost"]) & (b["p_valid"] >= a["p_valid"]) & (b["p_success"] >= a["p_success"]) \
@@ -100,6 +102,7 @@ def init_tree(problem: Problem, belief: Belief, sp: StepParams, *, static: StepS
         spread=jnp.full((c,), jnp.inf, f32).at[0].set(spread(belief.particles, g)),
         active=jnp.zeros((c,), bool).at[0].set(True),
         cand_u=jnp.zeros((c, a, m), f32),
+        cand_pred=jnp.zeros((c, a, n), f32),
         cand_h=jnp.full((c, a), jnp.inf, f32),
         cand_ready=jnp.zeros((c,), bool),
         has_actions=jnp.ones((c,), bool),
@@ -114,6 +117,7 @@ def init_tree(problem: Problem, belief: Belief, sp: StepParams, *, static: StepS
         pruned_success=jnp.asarray(0, i32),
         pruned_cost=jnp.asarray(0, i32),
         pruned_dominated=jnp.asarray(0, i32),
+        skipped_dominated=jnp.asarray(0, i32),
         dropped_full=jnp.asarray(0, i32),
         num_solutions=root_goal.astype(i32),
         sol_iteration=jnp.zeros((MAX_SOLUTIONS,), i32),
@@ -166,8 +170,8 @@ def select(tree: Tree, problem: Problem, sp: StepParams, *, batch: int, key: jax
 
 
 def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, sp: StepParams, *,
-                      static: StepStatic, key: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """GenerateCandidateActions(b, delta) for one node: ``(U (A, m), h (A,))``.
+                      static: StepStatic, key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """GenerateCandidateActions(b, delta) for one node: ``(U (A, m), h (A,), predicted means (A, n))``.
 
     U is the discrete action set, or ``num_candidates`` actions sampled in the box. Each candidate is
     scored by the heuristic of its predicted next mean (the model's predictive mean at the belief
@@ -186,7 +190,7 @@ def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, s
     if static.filter_candidates:
         ev = jax.vmap(lambda ui: expected_p_valid(model, Belief(particles), ui, static.validity_threshold))(u)
         h = jnp.where(ev >= sp.delta, h, jnp.inf)
-    return u, jnp.where(jnp.isnan(h), jnp.inf, h)
+    return u, jnp.where(jnp.isnan(h), jnp.inf, h), pred
 
 
 def belief_step(problem: Problem, particles: jax.Array, u: jax.Array, sp: StepParams, *, static: StepStatic,
@@ -221,18 +225,41 @@ def step(tree: Tree, problem: Problem, sp: StepParams, *, static: StepStatic, en
     need = valid & ~tree.cand_ready[nodes]
 
     def generate(args):
-        cand_u, cand_h, ready = args
+        cand_u, cand_h, cand_pred, ready = args
         # Keyed by node, so that a node drawn twice generates the same candidates twice.
         keys = jax.vmap(lambda i: jax.random.fold_in(k_cand, i))(nodes)
-        u, h = jax.vmap(lambda p, mu, kk: candidate_actions(problem, p, mu, sp, static=static, key=kk))(
+        u, h, pred = jax.vmap(lambda p, mu, kk: candidate_actions(problem, p, mu, sp, static=static, key=kk))(
             node_particles, node_mean, keys)
         tgt = jnp.where(need, nodes, c)
         return (cand_u.at[tgt].set(u, mode="drop"), cand_h.at[tgt].set(h, mode="drop"),
-                ready.at[tgt].set(True, mode="drop"))
+                cand_pred.at[tgt].set(pred, mode="drop"), ready.at[tgt].set(True, mode="drop"))
 
     # Only the small candidate arrays pass through the cond, never the particle store.
-    cand_u, cand_h, cand_ready = jax.lax.cond(jnp.any(need), generate, lambda a: a,
-                                              (tree.cand_u, tree.cand_h, tree.cand_ready))
+    cand_u, cand_h, cand_pred, cand_ready = jax.lax.cond(
+        jnp.any(need), generate, lambda a: a, (tree.cand_u, tree.cand_h, tree.cand_pred, tree.cand_ready))
+    g = problem.goal_dim
+    in_tree = (jnp.arange(c) < tree.size)[None, :]
+    nodes_d = dict(mean=tree.mean[None], cost=tree.cost[None], p_valid=tree.p_valid[None],
+                   p_success=tree.p_success[None], spread=tree.spread[None])
+
+    skipped = jnp.zeros((), jnp.int32)
+    if static.predict_dominance:
+        # A candidate whose child is already dominated before it is propagated is dropped: a child's
+        # bottleneck p_valid and p_success can only fall below its parent's and its spread rarely
+        # shrinks, so a tree node near the predicted mean that beats the parent's values at the
+        # predicted cost dominates the child too (up to the model noise in the mean and cost).
+        pred = cand_pred[nodes]  # (K, A, n)
+        col = lambda v: v[nodes][:, None, None]  # noqa: E731
+        bound = dict(mean=pred[:, :, None, :],
+                     cost=(tree.cost[nodes][:, None] + jnp.linalg.norm(pred[..., :g] - node_mean[:, None, :g],
+                                                                       axis=-1))[..., None],
+                     p_valid=col(tree.p_valid), p_success=col(tree.p_success), spread=col(tree.spread))
+        dom = jnp.any(in_tree[:, None] & dominance(jax.tree.map(lambda v: v[:, None], nodes_d), bound,
+                                                   sp.dominance_radius, g)[0], axis=-1)  # (K, A)
+        row = cand_h[nodes]
+        skip = valid[:, None] & dom & jnp.isfinite(row)
+        skipped = jnp.sum(skip & (occurrence == 0)[:, None], dtype=jnp.int32)  # each node counted once
+        cand_h = cand_h.at[jnp.where(valid, nodes, c)].set(jnp.where(skip, jnp.inf, row), mode="drop")
 
     # -- lines 10-11: the best remaining action of each node (its j-th best for its j-th slot),
     # removed from its set ----------------------------------------------------------------------
@@ -251,7 +278,6 @@ def step(tree: Tree, problem: Problem, sp: StepParams, *, static: StepStatic, en
         lambda p, ui, kk: belief_step(problem, p, ui, sp, static=static, env=env, key=kk))(
         node_particles, u, jax.random.split(k_prop, k))
     mean = jnp.mean(x, axis=1)
-    g = problem.goal_dim
     cost = tree.cost[nodes] + jnp.linalg.norm(mean[:, :g] - node_mean[:, :g], axis=-1)
     h = heuristic(mean, problem.goal, g)
     p_valid = jnp.minimum(tree.p_valid[nodes], pv_step)
@@ -265,9 +291,6 @@ def step(tree: Tree, problem: Problem, sp: StepParams, *, static: StepStatic, en
     # dominated by a kept child are no longer selected.
     child = dict(mean=mean[:, None], cost=cost[:, None], p_valid=p_valid[:, None], p_success=p_success[:, None],
                  spread=spread(x, g)[:, None])
-    in_tree = (jnp.arange(c) < tree.size)[None, :]
-    nodes_d = dict(mean=tree.mean[None], cost=tree.cost[None], p_valid=tree.p_valid[None],
-                   p_success=tree.p_success[None], spread=tree.spread[None])
     node_dom, child_dom = dominance(nodes_d, child, sp.dominance_radius, g)  # (K, C) each
     ok_dom = ~jnp.any(in_tree & node_dom, axis=1)
     keep = pair & ok_valid & ok_success & ok_cost & ok_dom
@@ -301,6 +324,7 @@ def step(tree: Tree, problem: Problem, sp: StepParams, *, static: StepStatic, en
         active=put(tree.active & ~jnp.any(in_tree & add[:, None] & child_dom & (jnp.arange(c) > 0)[None, :], axis=0),
                    True),
         cand_u=cand_u,
+        cand_pred=cand_pred,
         cand_h=put(cand_h, jnp.full(cand_h.shape[1:], jnp.inf)),
         cand_ready=put(cand_ready, False),
         has_actions=put(has_actions, True),
@@ -316,6 +340,7 @@ def step(tree: Tree, problem: Problem, sp: StepParams, *, static: StepStatic, en
         pruned_success=tree.pruned_success + jnp.sum(pair & ok_valid & ~ok_success),
         pruned_cost=tree.pruned_cost + jnp.sum(pair & ok_valid & ok_success & ~ok_cost),
         pruned_dominated=tree.pruned_dominated + jnp.sum(pair & ok_valid & ok_success & ok_cost & ~ok_dom),
+        skipped_dominated=tree.skipped_dominated + skipped,
         dropped_full=tree.dropped_full + jnp.sum(keep & ~fits),
         num_solutions=tree.num_solutions + improved.astype(jnp.int32),
         sol_iteration=tree.sol_iteration.at[log_at].set(it, mode="drop"),

@@ -44,6 +44,7 @@ class Tree:
     active: jax.Array             # (C,) False once another node dominates it (never selected again)
     cand_u: jax.Array
     cand_h: jax.Array
+    cand_pred: jax.Array          # (C, A, n) predicted next mean of each candidate
     cand_ready: jax.Array
     has_actions: jax.Array        # (C,) candidates not generated yet, or some left
     last: jax.Array
@@ -57,6 +58,7 @@ class Tree:
     pruned_success: jax.Array     # ... by kappa
     pruned_cost: jax.Array        # ... by the best solution's cost
     pruned_dominated: jax.Array   # ... by a dominating node nearby
+    skipped_dominated: jax.Array  # candidates dropped unpropagated: their predicted child is dominated
     dropped_full: jax.Array       # children lost because the tree was full
     num_solutions: jax.Array
     sol_iteration: jax.Array      # (MAX_SOLUTIONS,) iteration of each improvement

@@ -1,0 +1,12 @@
+# The learned models of Table 2: a local GP of k = 100 neighbours and the failure classifier.
+kind: gp
+data: data/${env.name}       # python -m beliefjax.collect env=<env> transitions=500000 seed=0 out=data/<env>
+transitions: 500000          # the first this many transitions of the dataset
+checkpoint: null             # a transition-model checkpoint to load (beliefjax.models.load); null: fit here
+classifier_checkpoint: null  # a classifier checkpoint to load; null: fit here
+neighbor_mode: mean          # the authors' shortcut for a belief: neighbours and factors at its mean
+gp:                          # beliefjax.models.GPConfig fields (when fitting)
+  k: 100
+  hyper_mode: global
+classifier: {}               # classifier config fields (when fitting)
+seed: 0

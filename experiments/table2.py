@@ -1,0 +1,240 @@
+"""Table 2 of the paper: STANDARD, MEAN-ONLY and ROBUST on the 2D point system, with rollouts.
+
+    python experiments/table2.py                                        # env=point2d, local GP, 25 trials
+    python experiments/table2.py env=point2d_authors                    # delta 0.95, as the authors ran it
+    python experiments/table2.py experiment.trials=5 experiment.time_limit=30 out=runs/t2_small
+    python experiments/table2.py model=analytic                         # the true model, for reference
+    python experiments/table2.py model.checkpoint=runs/models/gp model.classifier_checkpoint=runs/models/clf
+
+Configs: ``experiments/conf`` (``table2.yaml``; groups ``model``, ``experiment``) on top of the
+package's ``env`` and ``planner`` groups. For every algorithm and trial i the planner runs with seed
+``experiment.seed + i`` until ``experiment.time_limit``; a solved plan is rolled out
+``experiment.rollouts`` times in the true env. Each trial is written atomically to
+``<out>/trials/<algorithm>/trial_<i>.json`` as it finishes, and a re-run skips the trials already
+there (it refuses to mix trials of another config). Finally ``<out>`` gets ``trials.csv`` (one row a
+trial), ``table2.csv`` and ``table2.md`` (the table, beside the paper's numbers), ``fig4.png`` and the
+resolved ``config.yaml``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import jax
+import numpy as np
+from omegaconf import OmegaConf
+
+from beliefjax.config import CONF_DIR as PACKAGE_CONF_DIR
+from beliefjax.config import compose, env_from_config, to_container
+from beliefjax.data import write_json
+from beliefjax.models import BeliefModel, EnvTransitionModel, EnvValidityModel
+from beliefjax.planner import PlannerConfig, from_dict, plan, start_belief
+from beliefjax.rollout import TRIAL_FIELDS, aggregate, rollout, trial_record, write_csv
+
+HERE = Path(__file__).resolve().parent
+CONF_DIR = HERE / "conf"
+sys.path.insert(0, str(HERE))
+import plots  # noqa: E402  (experiments/plots.py, beside this script)
+
+NAMES = {"standard": "STANDARD", "mean_only": "MEAN-ONLY", "robust": "ROBUST"}
+
+# What the paper reports (Table 2, env=point2d) and what the authors' published result files give
+# (env=point2d_authors: their simulator's values); references to compare with, not results.
+REFERENCE = {
+    "point2d": ("paper, Table 2", {
+        "standard": dict(initial_solution_time=2.9, solved_rate=1.0, reached_rate=0.04, valid_rate=0.24),
+        "mean_only": dict(initial_solution_time=25.1, solved_rate=1.0, reached_rate=0.08, valid_rate=0.20),
+        "robust": dict(initial_solution_time=61.7, solved_rate=1.0, reached_rate=0.96, valid_rate=0.96)}),
+    "point2d_authors": ("authors' result files", {
+        "standard": dict(reached_rate=0.029, valid_rate=0.224),
+        "mean_only": dict(reached_rate=0.058, valid_rate=0.371),
+        "robust": dict(reached_rate=0.492, valid_rate=0.584)}),
+}
+ROWS = [("Initial Solution Time [s]", "initial_solution_time", "{:.1f}"),
+        ("Initial Solution Path Length", "initial_path_length", "{:.2f}"),
+        ("Final Solution Path Length", "final_path_length", "{:.2f}"),
+        ("Planning Solved Rate", "solved_rate", "{:.2f}"),
+        ("Reached Goal Success Rate", "reached_rate", "{:.2f}"),
+        ("Validity Rate", "valid_rate", "{:.2f}")]
+
+
+# --------------------------------------------------------------------------------------------------
+def build_model(mcfg: dict[str, Any], env, params, *, progress: bool = True) -> tuple[BeliefModel, dict[str, Any]]:
+    """The planner's models from the ``model`` config node: analytic, or the local GP + classifier
+    (loaded from checkpoints, or fitted on the first ``transitions`` of the dataset)."""
+    kind = mcfg.get("kind")
+    if kind == "analytic":
+        tm = EnvTransitionModel(env, num_moment_samples=int(mcfg.get("num_moment_samples", 256)))
+        return BeliefModel(tm, EnvValidityModel(env), params, params), dict(kind="analytic")
+    if kind != "gp":
+        raise ValueError(f"table2: model.kind = {kind!r} is not 'gp' or 'analytic'")
+    from beliefjax import data as bdata
+    from beliefjax import models
+
+    info: dict[str, Any] = dict(kind="gp")
+    batch = None
+    if mcfg.get("checkpoint") is None or mcfg.get("classifier_checkpoint") is None:
+        batch = bdata.load(mcfg["data"], env=env.name)
+        n = min(int(mcfg["transitions"]), len(batch))
+        batch = type(batch)(**{f: getattr(batch, f)[:n] for f in ("x", "u", "x_next", "failed", "episode", "step")})
+        info.update(data=str(mcfg["data"]), dataset_id=bdata.manifest_id(mcfg["data"]), transitions=n)
+    key = jax.random.key(int(mcfg.get("seed", 0)))
+    k_gp, k_clf = jax.random.split(key)
+    t0 = time.monotonic()
+    if mcfg.get("checkpoint") is not None:
+        gp, gp_params = _load(models, mcfg["checkpoint"])
+        info["checkpoint"] = str(mcfg["checkpoint"])
+    else:
+        gp, gp_params, gp_info = models.fit_gp(batch, dict(mcfg.get("gp") or {}), key=k_gp, progress=progress)
+        info["gp_fit"] = gp_info
+    if hasattr(gp, "with_neighbor_mode") and mcfg.get("neighbor_mode"):
+        gp = gp.with_neighbor_mode(mcfg["neighbor_mode"])
+    if mcfg.get("classifier_checkpoint") is not None:
+        clf, clf_params = _load(models, mcfg["classifier_checkpoint"])
+        info["classifier_checkpoint"] = str(mcfg["classifier_checkpoint"])
+    else:
+        clf, clf_params, clf_info = models.fit_classifier(batch, dict(mcfg.get("classifier") or {}) or None,
+                                                          key=k_clf, progress=progress)
+        info["classifier_fit"] = clf_info
+    info["model_s"] = round(time.monotonic() - t0, 2)
+    return BeliefModel(gp, clf, gp_params, clf_params), info
+
+
+def _load(models, path):
+    loaded = models.load(path)
+    return (loaded[0], loaded[1]) if isinstance(loaded, tuple) else (loaded.model, loaded.params)
+
+
+def planner_config(node: dict[str, Any], algorithm: str, exp: dict[str, Any], env_name: str) -> PlannerConfig:
+    """The algorithm's planner node with the experiment's time limit and the env's delta."""
+    d = dict(node)
+    d["time_limit"] = float(exp["time_limit"])
+    deltas = exp.get("delta_by_env") or {}
+    if env_name in deltas:
+        d["delta"] = float(deltas[env_name])
+    if d.get("algorithm") != algorithm:
+        raise ValueError(f"table2: planners.{algorithm}.algorithm = {d.get('algorithm')!r}, expected {algorithm!r}")
+    return from_dict(d)
+
+
+def _digest(obj: Any) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def run_trial(model, env, params, cfg: PlannerConfig, trial: int, exp: dict[str, Any]) -> dict[str, Any]:
+    seed = int(exp["seed"]) + trial
+    cfg = PlannerConfig(**{**cfg.__dict__, "seed": seed})
+    k_b, k_r = jax.random.split(jax.random.key(seed))
+    res = plan(model, env, start_belief(env, params, cfg, key=k_b), cfg, env_params=params)
+    ro = rollout(env, res.actions, key=k_r, num_rollouts=int(exp["rollouts"]), reach_radius=float(exp["reach_radius"]),
+                 params=params) if res.solved else None
+    rec = trial_record(res.stats(), ro.stats() if ro else None, algorithm=cfg.algorithm, env=env.name, trial=trial,
+                       seed=seed)
+    rec["path"] = dict(means=res.means.tolist(), actions=res.actions.tolist(), p_valid=res.p_valid.tolist(),
+                       p_success=res.p_success.tolist())
+    if ro is not None:
+        rec["rollouts"] = dict(states=np.round(ro.states, 5).tolist(), valid=ro.valid.tolist(),
+                               failed_step=ro.failed_step.tolist())
+    return rec
+
+
+def markdown_table(summary: dict[str, dict[str, Any]], algorithms: Sequence[str], env_name: str,
+                   exp: dict[str, Any]) -> str:
+    ref_name, ref = REFERENCE.get(env_name, (None, {}))
+    head = "| | " + " | ".join(NAMES[a] for a in algorithms)
+    if ref:
+        head += " | " + " | ".join(f"{NAMES[a]} ({ref_name})" for a in algorithms)
+    lines = [head + " |", "|---" * (1 + len(algorithms) * (2 if ref else 1)) + "|"]
+    rows = list(ROWS) + [(f"Solved Rate at {t:g} s", f"solved_rate_{t:g}s", "{:.2f}") for t in exp["time_marks"]]
+    for label, key, fmt in rows:
+        cells = [summary[a].get(key) for a in algorithms]
+        line = f"| {label} | " + " | ".join("-" if v is None else fmt.format(v) for v in cells)
+        if ref:
+            line += " | " + " | ".join("-" if ref[a].get(key) is None else fmt.format(ref[a][key]) for a in algorithms)
+        lines.append(line + " |")
+    n = {a: summary[a]["trials"] for a in algorithms}
+    lines.append("")
+    lines.append(f"Trials per algorithm: {n}; {exp['rollouts']} rollouts per solved plan, reaching radius "
+                 f"{exp['reach_radius']}; time limit {exp['time_limit']} s; times, lengths and rates averaged over "
+                 f"the solved trials.")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        cfg = compose("table2", [*argv, f"hydra.searchpath=[file://{PACKAGE_CONF_DIR}]"], config_dir=CONF_DIR)
+        c = to_container(cfg)
+        exp = c["experiment"]
+        algorithms = list(exp["algorithms"])
+        unknown = [a for a in algorithms if a not in NAMES]
+        if unknown:
+            raise ValueError(f"table2: unknown algorithm(s) {unknown} in experiment.algorithms; known: {list(NAMES)}")
+        if not (isinstance(exp["trials"], int) and exp["trials"] >= 1):
+            raise ValueError(f"table2: experiment.trials = {exp['trials']!r} must be an integer >= 1")
+        env = env_from_config(cfg.env)
+        planners = {a: planner_config(c["planners"][a], a, exp, env.name) for a in algorithms}
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    out = Path(c["out"])
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(c)))
+    params = env.default_params()
+    dev = jax.devices()[0]
+    print(f"table2: env {env.name}, model {c['model']['kind']}, {exp['trials']} trials x {algorithms}, "
+          f"time limit {exp['time_limit']} s, device {dev.platform} ({dev.device_kind}); out {out}", flush=True)
+
+    model, model_info = build_model(c["model"], env, params, progress=bool(exp.get("progress", True)))
+    write_json(out / "model_info.json", json.loads(json.dumps(model_info, default=str)))
+    from tqdm.auto import tqdm
+
+    records: dict[str, list[dict[str, Any]]] = {}
+    for a in algorithms:
+        key = _digest(dict(planner=planners[a].__dict__ | {"seed": None}, env=c["env"], model=c["model"],
+                           rollouts=exp["rollouts"], reach_radius=exp["reach_radius"], seed=exp["seed"]))
+        tdir = out / "trials" / a
+        tdir.mkdir(parents=True, exist_ok=True)
+        records[a] = []
+        bar = tqdm(range(exp["trials"]), desc=NAMES[a], unit="trial", disable=not exp.get("progress", True),
+                   dynamic_ncols=True)
+        for i in bar:
+            path = tdir / f"trial_{i:03d}.json"
+            if path.exists():
+                rec = json.loads(path.read_text())
+                if rec.get("config_digest") != key:
+                    print(f"error: {path} was made with another config (digest {rec.get('config_digest')} != {key}); "
+                          f"use another out=", file=sys.stderr)
+                    return 2
+            else:
+                rec = run_trial(model, env, params, planners[a], i, exp)
+                rec["config_digest"] = key
+                write_json(path, rec)
+            records[a].append(rec)
+            done = [r for r in records[a] if r["solved"]]
+            bar.set_postfix(solved=f"{len(done)}/{len(records[a])}",
+                            reached=f"{np.mean([r['reached_rate'] for r in done]):.2f}" if done else "-")
+        bar.close()
+
+    summary = {a: aggregate(records[a], exp["time_marks"]) for a in algorithms}
+    flat = [r for a in algorithms for r in records[a]]
+    write_csv(out / "trials.csv", flat, TRIAL_FIELDS)
+    write_csv(out / "table2.csv", [dict(algorithm=a, **summary[a]) for a in algorithms])
+    md = markdown_table(summary, algorithms, env.name, exp)
+    (out / "table2.md").write_text(md + "\n")
+    plots.figure4(records, env, params, out / "fig4.png", reach_radius=float(exp["reach_radius"]),
+                  planning_radius=float(planners[algorithms[-1]].goal_radius or 0.08),
+                  title=f"{env.name}, model {c['model']['kind']}")
+    print(md)
+    print(f"wrote {out / 'table2.md'}, {out / 'table2.csv'}, {out / 'trials.csv'}, {out / 'fig4.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
