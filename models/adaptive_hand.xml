@@ -16,7 +16,7 @@
 
   <!-- warmstart off: a step then depends only on (qpos, qvel, ctrl), so MJX, native MuJoCo and
        mujoco.rollout's worker threads all compute the same step from the same state. -->
-  <option timestep="0.002" integrator="implicitfast" solver="Newton" iterations="10" ls_iterations="10"
+  <option timestep="0.002" integrator="implicitfast" solver="Newton" iterations="4" ls_iterations="10"
           tolerance="1e-6" gravity="0 0 -9.81" cone="elliptic" impratio="10">
     <flag warmstart="disable"/>
   </option>

@@ -214,6 +214,25 @@ def test_squeezing_overloads(hand):
     assert np.all(loads.max(1) < float(params.load_max) + 0.02)
 
 
+def test_native_flags_unstable_steps(hand):
+    """A line search too short for this model (6 iterations) makes some grasps blow up; MuJoCo resets
+    those, and the native backend must report them instead of passing the reset state on."""
+    from envs.hand import native
+
+    env, params = hand
+    m = mujoco.MjModel.from_xml_path(str(__import__("models").path("adaptive_hand.xml")))
+    m.opt.ls_iterations = 6
+    start, targets = _starts(40, seed=12)
+    with native.NativeSim(m, 2) as sim:
+        qpos = np.tile(m.qpos0, (40, 1))
+        qpos[:, env.layout.obj_qadr[:2]] = start / 1000.0 - env.layout.obj_offset[:2]
+        sched = L.grasp_schedule(np, env.layout, targets, *env.config.grasp_steps)
+        q, v, stable = sim.run_checked(qpos, np.zeros((40, m.nv)), sched, nstep=sched.shape[1])
+    assert 0 < (~stable).sum() < 40
+    np.testing.assert_array_equal(q[~stable], qpos[~stable])  # kept from before, not the reset state
+    assert np.all(np.isfinite(q))
+
+
 def test_initial_belief_matches_a_refit(hand):
     """b_0 in the config is the Gaussian of grasps: refit from 400 fresh grasps (another seed)."""
     env, params = hand

@@ -140,6 +140,10 @@ class HandState:
     ctrl: jax.Array
 
 
+def _where(cond: jax.Array, a: HandState, b: HandState) -> HandState:
+    return jax.tree.map(lambda x, y: jnp.where(cond, x, y), a, b)
+
+
 _GRID = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)], np.float32)
 
 
@@ -236,7 +240,10 @@ class Hand(Env):
         """The grasp procedure for an object placed at ``start_mm`` (2,), closing the servos to
         ``targets`` (2,) (see ``layout.grasp_schedule``)."""
         sched = L.grasp_schedule(jnp, self.layout, targets, *self.config.grasp_steps)
-        return self.simulate(params, self.placed(params, start_mm), sched.astype(params.model.qpos0.dtype))
+        placed = self.placed(params, start_mm)
+        s = self.simulate(params, placed, sched.astype(params.model.qpos0.dtype))
+        # a grasp that went numerically wrong leaves the object unheld (as native MuJoCo's reset does)
+        return _where(L.finite(jnp, s.qpos, s.qvel), s, placed.replace(ctrl=s.ctrl))
 
     def init_state(self, params: HandParams, *, key: jax.Array) -> HandState:
         """A grasp of the object placed uniformly within ``start_jitter`` of ``start_mean``, with
@@ -250,7 +257,10 @@ class Hand(Env):
         noise = params.servo_noise * jax.random.normal(key, (2,))
         ctrl = L.servo_targets(jnp, self.layout, params.task(), s.ctrl, u, noise)
         s_next = self.simulate(params, s.replace(ctrl=ctrl), ctrl, self.config.substeps)
-        return s_next, self.failed(params, s_next)
+        # a step that went numerically wrong is a failure, and the state keeps its last finite value
+        ok = L.finite(jnp, s_next.qpos, s_next.qvel)
+        s_next = _where(ok, s_next, s.replace(ctrl=ctrl))
+        return s_next, self.failed(params, s_next) | ~ok
 
     def failed(self, params: HandParams, s: HandState) -> jax.Array:
         return L.failed(jnp, self.layout, L.actuator_arrays(params.model), params.task(), s.qpos, s.qvel, s.ctrl)

@@ -123,7 +123,12 @@ def failed(xp: Any, lay: Layout, act: dict, p: dict, qpos, qvel, ctrl) -> Any:
     dropped = (pos[..., 2] < -p["drop_depth"]) | xp.any(pos[..., :2] < p["plane_low"], axis=-1) | \
         xp.any(pos[..., :2] > p["plane_high"], axis=-1)
     overload = xp.any(servo_loads(xp, lay, act, qpos, qvel, ctrl) > p["load_max"], axis=-1)
-    return dropped | overload
+    return dropped | overload | ~finite(xp, qpos, qvel)
+
+
+def finite(xp: Any, qpos, qvel) -> Any:
+    """(...,) whether a state is finite (MJX lets NaN through where native MuJoCo would reset)."""
+    return xp.all(xp.isfinite(qpos), axis=-1) & xp.all(xp.isfinite(qvel), axis=-1)
 
 
 def servo_targets(xp: Any, lay: Layout, p: dict, ctrl, u, noise) -> Any:

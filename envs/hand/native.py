@@ -59,17 +59,26 @@ class NativeSim:
 
     def run(self, qpos: np.ndarray, qvel: np.ndarray, control: np.ndarray, nstep: int) -> tuple[np.ndarray, np.ndarray]:
         """Step every trajectory ``nstep`` times; control (B, nstep or 1, nu). Returns final (qpos, qvel)."""
+        qpos, qvel, _ = self.run_checked(qpos, qvel, control, nstep)
+        return qpos, qvel
+
+    def run_checked(self, qpos, qvel, control, nstep):
+        """``run``, plus (B,) whether each trajectory stayed stable: MuJoCo resets the data of an
+        unstable one (time then restarts from 0), and its returned state is then kept from before."""
         b = qpos.shape[0]
         if b == 0:
-            return qpos.copy(), qvel.copy()
+            return qpos.copy(), qvel.copy(), np.ones(0, bool)
         state0 = np.tile(self.template, (b, 1))
         state0[:, self.qpos_at:self.qpos_at + self.model.nq] = qpos
         state0[:, self.qvel_at:self.qvel_at + self.model.nv] = qvel
         control = np.ascontiguousarray(np.broadcast_to(control, (b, nstep, self.model.nu)), np.float64)
         state, _ = self.pool.rollout(self.model, self.datas, state0, control, nstep=nstep)
         last = state[:, -1]
-        return (last[:, self.qpos_at:self.qpos_at + self.model.nq].copy(),
-                last[:, self.qvel_at:self.qvel_at + self.model.nv].copy())
+        dt = self.model.opt.timestep
+        stable = (np.abs(last[:, 0] - (self.template[0] + nstep * dt)) < 0.5 * dt) & np.all(np.isfinite(last), axis=1)
+        q = np.where(stable[:, None], last[:, self.qpos_at:self.qpos_at + self.model.nq], qpos)
+        v = np.where(stable[:, None], last[:, self.qvel_at:self.qvel_at + self.model.nv], qvel)
+        return q, v, stable
 
 
 def grasp(sim: NativeSim, lay: L.Layout, steps: tuple[int, int, int], start_mm: np.ndarray, targets: np.ndarray):
@@ -120,9 +129,10 @@ def collect_shard(sim: NativeSim, lay: L.Layout, p: dict, steps: tuple[int, int,
         x = L.observe(np, lay, act, qpos, qvel, ctrl)
         ctrl = L.servo_targets(np, lay, p, ctrl, u, noise)
         idx = np.nonzero(alive)[0]
-        qpos[idx], qvel[idx] = sim.run(qpos[idx], qvel[idx], ctrl[idx, None], nstep=substeps)
+        stable = np.ones(e, bool)
+        qpos[idx], qvel[idx], stable[idx] = sim.run_checked(qpos[idx], qvel[idx], ctrl[idx, None], nstep=substeps)
         x_next = L.observe(np, lay, act, qpos, qvel, ctrl)
-        fail = L.failed(np, lay, act, p, qpos, qvel, ctrl)
+        fail = L.failed(np, lay, act, p, qpos, qvel, ctrl) | ~stable
         out["x"][:, t], out["u"][:, t], out["x_next"][:, t] = x, u, x_next
         out["failed"][:, t], out["alive"][:, t] = fail & alive, alive
         alive = alive & ~fail
