@@ -61,9 +61,10 @@ def run(backend: str, transitions: int, out: Path, args, native_threads: int = 0
         return write(path, arrays)
 
     data.write_shard = timed_write
+    devices = jax.local_devices()[: args.devices] if args.devices else None
     t0 = time.perf_counter()
     try:
-        manifest = collect(env, out, cfg, progress=not args.quiet)
+        manifest = collect(env, out, cfg, progress=not args.quiet, devices=devices)
     finally:
         data.write_shard = write
     wall = time.perf_counter() - t0
@@ -79,7 +80,7 @@ def run(backend: str, transitions: int, out: Path, args, native_threads: int = 0
     row = dict(what="hand_collect", backend=backend, transitions=int(manifest["counts"]["transitions"]),
                episodes=int(manifest["counts"]["episodes"]), failures=int(manifest["counts"]["failures"]),
                shards=len(stamps), episodes_per_shard=cfg.episodes_per_shard, episode_length=cfg.episode_length,
-               chunk=cfg.chunk,
+               chunk=cfg.chunk, devices_used=len(devices or jax.local_devices()) if backend == "mjx" else 0,
                native_threads=(native_threads or default_threads()) if backend == "native" else None,
                wall_s=round(wall, 3), transitions_per_s=round(manifest["counts"]["transitions"] / wall, 1),
                first_shard_s=round(float(times[0]), 3),
@@ -87,6 +88,7 @@ def run(backend: str, transitions: int, out: Path, args, native_threads: int = 0
                recorded_fraction_of_simulated_steps=round(manifest["counts"]["transitions"] / simulated, 3),
                physics_steps_per_transition=env.config.substeps,
                finite=bool(np.isfinite(x).all() and np.isfinite(xn).all()),
+               shard_sha256=[sh["sha256"][:16] for sh in manifest["shards"]],
                mean_step_mm=round(float(np.abs(xn[:, :2] - x[:, :2])[~np.asarray(batch.failed)].mean()), 3),
                **device_info())
     print(json.dumps(row), flush=True)
@@ -102,6 +104,7 @@ def main(argv=None) -> int:
     ap.add_argument("--max-hold", type=int, default=10)
     ap.add_argument("--chunk", type=int, default=0, help="mjx: episodes per device at once (0: all)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--devices", type=int, default=0, help="mjx: shard over the first N local devices (0: all)")
     ap.add_argument("--native-threads", type=int, default=0, help="0: one per available core")
     ap.add_argument("--baseline-native", type=int, default=0, metavar="N",
                     help="also time N native transitions in this run (0: no baseline)")

@@ -24,6 +24,7 @@
   <visual>
     <global offwidth="1280" offheight="960"/>
     <quality shadowsize="2048"/>
+    <headlight ambient="0.25 0.25 0.25" diffuse="0.35 0.35 0.35" specular="0.05 0.05 0.05"/>
   </visual>
 
   <default>
@@ -45,18 +46,20 @@
   </default>
 
   <asset>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.92 0.92 0.92" rgb2="0.82 0.82 0.85" width="256"
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.85 0.88 0.92" rgb2="0.35 0.4 0.48" width="256"
+             height="256"/>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.62 0.64 0.68" rgb2="0.52 0.54 0.58" width="256"
              height="256"/>
     <material name="grid" texture="grid" texrepeat="8 8"/>
   </asset>
 
   <worldbody>
-    <light pos="0 0.06 0.6" dir="0 0 -1" diffuse="0.8 0.8 0.8"/>
-    <light pos="0.3 -0.2 0.4" dir="-0.5 0.5 -0.6" diffuse="0.3 0.3 0.3"/>
+    <light pos="0.1 0.0 0.5" dir="-0.2 0.12 -1" diffuse="0.55 0.55 0.55" specular="0.1 0.1 0.1"/>
+    <light pos="-0.3 0.3 0.4" dir="0.5 -0.4 -0.6" diffuse="0.2 0.2 0.2" specular="0 0 0" castshadow="false"/>
     <!-- a backdrop below the hand plane, for pictures only (no contacts) -->
     <geom name="backdrop" class="visual" type="plane" size="0.2 0.2 0.01" pos="0 0.06 -0.08" material="grid"/>
-    <camera name="top" pos="0 0.06 0.32" xyaxes="1 0 0 0 1 0"/>
-    <camera name="oblique" pos="0.16 -0.12 0.2" xyaxes="0.6 0.8 0 -0.45 0.34 0.83"/>
+    <camera name="top" pos="0 0.055 0.24" xyaxes="1 0 0 0 1 0"/>
+    <camera name="oblique" pos="0.13 0.23 0.13" mode="targetbody" target="object"/>
 
     <!-- palm: the capsule's surface is the line y = 0 between the finger bases -->
     <geom name="palm" type="capsule" fromto="-0.045 -0.01 0 0.045 -0.01 0" size="0.01" rgba="0.3 0.3 0.35 1"/>

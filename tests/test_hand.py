@@ -268,6 +268,13 @@ def test_workspace_occupancy_and_hull():
     assert not bool(env.is_valid(params, jnp.array([0.0, 85.0, 0.1, 0.1])))
 
 
+def test_hydra_config_is_the_default_config():
+    from beliefjax.config import compose, env_from_config
+
+    env = env_from_config(compose("collect", ["env=hand", "out=x"]).env)
+    assert env.config == HandConfig()
+
+
 def test_config_errors_name_the_field():
     with pytest.raises(ValueError, match="unknown hand config field.*lamda"):
         beliefjax.make("hand", lamda=0.1)

@@ -61,7 +61,7 @@ class HandConfig:
     plane_high: tuple[float, float] = (50.0, 130.0)
     b0_mean: tuple[float, ...] = B0_MEAN
     b0_cov: tuple[tuple[float, ...], ...] = B0_COV
-    goal_center: tuple[float, float] = (10.0, 84.0)  # mm
+    goal_center: tuple[float, float] = (20.0, 80.0)  # mm, inside the workspace (docs/hand.md)
     goal_radius: float = 2.0  # mm
     native_threads: int = 0  # threads of the native backend; 0: one per available core
 

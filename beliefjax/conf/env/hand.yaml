@@ -23,6 +23,6 @@ b0_cov:
   - [-0.0080143, 1.39443, 0.00149685, 0.00151279]
   - [0.000226693, 0.00149685, 1.15721e-05, 1.11284e-05]
   - [-0.000271658, 0.00151279, 1.11284e-05, 1.16611e-05]
-goal_center: [10.0, 84.0]       # mm
+goal_center: [20.0, 80.0]       # mm, inside the workspace (docs/hand_workspace.png)
 goal_radius: 2.0                # mm
 native_threads: 0               # native backend threads; 0: one per available core
