@@ -214,11 +214,12 @@ def test_squeezing_overloads(hand):
     assert np.all(loads.max(1) < float(params.load_max) + 0.02)
 
 
-def test_native_flags_unstable_steps(hand):
+def test_native_flags_unstable_steps(hand, tmp_path, monkeypatch):
     """A line search too short for this model (6 iterations) makes some grasps blow up; MuJoCo resets
     those, and the native backend must report them instead of passing the reset state on."""
     from envs.hand import native
 
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs its warnings to MUJOCO_LOG.TXT in the working directory
     env, params = hand
     m = mujoco.MjModel.from_xml_path(str(__import__("models").path("adaptive_hand.xml")))
     m.opt.ls_iterations = 6
