@@ -4,8 +4,8 @@
     python benchmarks/bench_hand_collect.py --backend mjx --transitions 200 --episodes-per-shard 16 \\
         --episode-length 10 --baseline-native 2000                    # MJX on a CPU, tiny
     # the GPU run: 2,400,000 transitions on MJX, native MuJoCo on this host's CPUs as the baseline
-    python benchmarks/bench_hand_collect.py --backend mjx --transitions 2400000 --episodes-per-shard 32768 \\
-        --baseline-native 20000 --out data/hand_mjx
+    python benchmarks/bench_hand_collect.py --backend mjx --transitions 2400000 --episodes-per-shard 16384 \\
+        --baseline-native 60000 --out data/hand_mjx
 
 The dataset is written by the real ``collect`` (same code as the CLI). Reported: the device, the
 wall time, the first shard's latency (it includes compilation), the steady rate over the later
@@ -52,7 +52,7 @@ def run(backend: str, transitions: int, out: Path, args, native_threads: int = 0
                         episode_length=args.episode_length, max_hold=args.max_hold, backend=backend,
                         chunk=args.chunk if backend == "mjx" else 0)
     if backend == "native":  # a native shard of the GPU's size would take minutes on a few cores
-        cfg = CollectConfig(**{**cfg.__dict__, "episodes_per_shard": min(args.episodes_per_shard, 512)})
+        cfg = CollectConfig(**{**cfg.__dict__, "episodes_per_shard": min(args.episodes_per_shard, 256)})
     stamps = []
     write = data.write_shard
 

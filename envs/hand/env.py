@@ -183,7 +183,7 @@ class Hand(Env):
     def default_params(self) -> HandParams:
         c = self.config
         return HandParams(
-            model=mjx.put_model(self.mj_model),
+            model=mjx.put_model(self.mj_model, impl="jax"),  # the JAX backend, whatever the device
             lam=as_array(c.lam), servo_noise=as_array(c.servo_noise), grasp_target=as_array(c.grasp_target),
             grasp_target_std=as_array(c.grasp_target_std),
             start_mean=as_array(c.start_mean), start_jitter=as_array(c.start_jitter),
