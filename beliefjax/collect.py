@@ -92,10 +92,12 @@ def episode_keys(seed: int, shard: int, num_episodes: int) -> jax.Array:
 def make_shard_fn(env: Env, params: Params, cfg: CollectConfig, devices: Sequence[jax.Device] | None = None):
     """A function ``shard -> dict of (E, T, ...) numpy arrays`` on the ``jax`` backend.
 
-    The episode axis is sharded over ``devices`` (default: all local devices) through a 1-D mesh;
+    The episode axis is sharded over ``devices`` (default: every device of every process) through a 1-D mesh;
     with ``cfg.chunk`` each device runs its share ``chunk`` episodes at a time (``lax.map``).
     """
-    devices = list(devices or jax.local_devices())
+    # All devices of all processes: under jax.distributed every process runs this same program on
+    # its own devices and the shard is gathered to every host; process 0 writes it.
+    devices = list(devices or jax.devices())
     if cfg.episodes_per_shard % len(devices):
         raise ValueError(f"collect: episodes_per_shard = {cfg.episodes_per_shard} must be a multiple of "
                          f"the {len(devices)} devices it is sharded over")
@@ -123,6 +125,10 @@ def make_shard_fn(env: Env, params: Params, cfg: CollectConfig, devices: Sequenc
 
     def shard_fn(shard: int) -> dict[str, np.ndarray]:
         out = run(make_keys(shard))
+        if jax.process_count() > 1:
+            from jax.experimental import multihost_utils
+
+            out = multihost_utils.process_allgather(out, tiled=True)
         return jax.tree.map(np.asarray, out)
 
     return shard_fn
@@ -197,7 +203,12 @@ def collect(env: Env, out: str | Path, cfg: CollectConfig, *, params: Params | N
         shard_fn = functools.partial(env.collect_shard, params, cfg)  # type: ignore[attr-defined]
 
     done = sum(s["transitions"] for s in shards)
-    bar = _progress(cfg.transitions, done, progress)
+    # Under jax.distributed every process computes every shard (SPMD); only process 0 writes, the
+    # others hash the same bytes in memory so that their manifests agree.
+    writer = jax.process_index() == 0
+    write_shard = data.write_shard if writer else (lambda _path, rows: data.shard_digest(rows))
+    write_json = data.write_json if writer else (lambda _path, _obj: None)
+    bar = _progress(cfg.transitions, done, progress and writer)
     t0 = time.monotonic()
     try:
         while done < cfg.transitions:
@@ -205,20 +216,20 @@ def collect(env: Env, out: str | Path, cfg: CollectConfig, *, params: Params | N
             rows = compact(shard_fn(index), index * cfg.episodes_per_shard)
             n = min(len(rows["x"]), cfg.transitions - done)
             rows = {k: v[:n] for k, v in rows.items()}
-            digest = data.write_shard(out / data.shard_name(index), rows)
+            digest = write_shard(out / data.shard_name(index), rows)
             shards.append(dict(file=data.shard_name(index), transitions=int(n),
                                episodes=int(len(np.unique(rows["episode"]))),
                                failures=int(rows["failed"].sum()), sha256=digest))
             done += n
             manifest["counts"] = _counts(shards)
-            data.write_json(out / data.MANIFEST, manifest)
+            write_json(out / data.MANIFEST, manifest)
             bar.update(n)
     finally:
         bar.close()
     manifest["complete"] = True
     manifest["counts"] = _counts(shards)
     manifest["wall_s_last_run"] = round(time.monotonic() - t0, 3)
-    data.write_json(out / data.MANIFEST, manifest)
+    write_json(out / data.MANIFEST, manifest)
     return manifest
 
 
@@ -263,6 +274,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         c = to_container(cfg)
         ccfg = CollectConfig(**{k: c[k] for k in ("transitions", "seed", "episodes_per_shard",
                                                    "episode_length", "max_hold", "backend", "chunk")})
+        if c.get("distributed"):
+            jax.distributed.initialize()  # coordinator, process count and id from the cluster's environment
         env = env_from_config(cfg.env)
         manifest = collect(env, c["out"], ccfg, env_config=c["env"], progress=bool(c["progress"]))
     except ValueError as e:

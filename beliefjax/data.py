@@ -14,6 +14,7 @@ the new file, never half of one.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import tempfile
@@ -75,15 +76,28 @@ def write_json(path: Path, obj: Any) -> None:
     _atomic_write(Path(path), lambda f: f.write(json.dumps(obj, indent=2, sort_keys=True).encode()))
 
 
-def write_shard(path: Path, arrays: Mapping[str, np.ndarray]) -> str:
-    """Write one shard atomically and return its sha256."""
+def shard_bytes(arrays: Mapping[str, np.ndarray]) -> bytes:
+    """The exact bytes of a shard file (``np.savez`` output is deterministic)."""
     checked = {}
     for name, (dtype, _) in FIELDS.items():
         if name not in arrays:
-            raise DatasetError(f"{path}: shard is missing field {name!r}")
+            raise DatasetError(f"shard is missing field {name!r}")
         checked[name] = np.ascontiguousarray(arrays[name], dtype=dtype)
-    _atomic_write(Path(path), lambda f: np.savez(f, **checked))
-    return sha256(Path(path))
+    buf = io.BytesIO()
+    np.savez(buf, **checked)
+    return buf.getvalue()
+
+
+def shard_digest(arrays: Mapping[str, np.ndarray]) -> str:
+    """sha256 of the shard file that ``write_shard`` would write."""
+    return hashlib.sha256(shard_bytes(arrays)).hexdigest()
+
+
+def write_shard(path: Path, arrays: Mapping[str, np.ndarray]) -> str:
+    """Write one shard atomically and return its sha256."""
+    raw = shard_bytes(arrays)
+    _atomic_write(Path(path), lambda f: f.write(raw))
+    return hashlib.sha256(raw).hexdigest()
 
 
 def read_manifest(root: Path) -> dict:

@@ -145,3 +145,9 @@ def test_cli_bad_input(tmp_path, capsys):
     (nonempty / "notes.txt").write_text("x")
     assert main(["env=point2d", "transitions=10", f"out={nonempty}"]) == 2
     assert "non-empty directory" in capsys.readouterr().err
+
+
+def test_shard_digest_matches_written_file(tmp_path):
+    m = _collect(tmp_path / "d")
+    arrays = data.read_shard(tmp_path / "d" / m["shards"][0]["file"])
+    assert data.shard_digest(arrays) == m["shards"][0]["sha256"]

@@ -12,3 +12,4 @@ max_hold: 10            # a random action is held for 1..max_hold steps, as the 
 chunk: 0                # episodes per device at once (0: its whole share); fix it for MJX results that
                         # are bit-identical on any device count
 progress: true
+distributed: false     # true: jax.distributed.initialize() first (several processes, one dataset)
