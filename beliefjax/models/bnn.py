@@ -1,0 +1,234 @@
+"""Bayesian neural network transition models (Sec. 4.1.2): MC-dropout and a deep ensemble, in flax.
+
+Both are ReLU MLPs (default 2 x 200) on normalised inputs (x, u) predicting the normalised state
+change with a heteroscedastic Gaussian head (mean and log-variance, the log-variance softly bounded),
+trained by Gaussian negative log likelihood with optax.
+
+- ``DropoutBNN``: dropout stays on at prediction; every particle draws a fresh mask from its key.
+- ``EnsembleBNN``: E members stored as stacked parameters (leading member axis) and trained in one
+  vmapped step; particle i uses member i mod E (trajectory sampling, as PETS does).
+
+``predict`` returns the total predictive moments of the mixture over masks or members:
+mean = E[mu], var = E[sigma^2] + Var[mu].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, ClassVar
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from beliefjax.models.base import TransitionModel
+from beliefjax.models.common import ModelInputError, Normalizer, check_batch, holdout_split
+from beliefjax.models.gp import as_config
+from beliefjax.models.training import MLP, TrainConfig
+from beliefjax.models.training import fit as train_fit
+from beliefjax.types import TransitionBatch
+
+MIN_LOGVAR, MAX_LOGVAR = -16.0, 3.0
+
+
+@dataclasses.dataclass(frozen=True)
+class BNNConfig:
+    """hidden: layer widths; dropout: rate (MC-dropout; 0 for ensemble members); members: E of an
+    ensemble; num_moment_samples: dropout masks averaged by ``predict``; train: optimiser schedule."""
+
+    hidden: tuple[int, ...] = (200, 200)
+    dropout: float = 0.05
+    members: int = 5
+    num_moment_samples: int = 64
+    use_failed: bool = True
+    train: TrainConfig = TrainConfig()
+
+    def __post_init__(self):
+        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+        if isinstance(self.train, dict):
+            object.__setattr__(self, "train", as_config(self.train, TrainConfig, "bnn.train"))
+        if not 0.0 <= self.dropout < 1.0:
+            raise ModelInputError(f"bnn: dropout = {self.dropout} must lie in [0, 1)")
+        for name in ("members", "num_moment_samples"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v <= 0:
+                raise ModelInputError(f"bnn: {name} = {v!r} must be a positive integer")
+
+
+@struct.dataclass
+class BNNParams:
+    """norm: normalisation; net: flax MLP parameters (stacked along a leading member axis for an ensemble)."""
+
+    norm: Normalizer
+    net: Any
+
+
+def bounded_logvar(raw: jax.Array) -> jax.Array:
+    """Soft bounds on the predicted log-variance (as PETS), so that the NLL cannot run away."""
+    lv = MAX_LOGVAR - jax.nn.softplus(MAX_LOGVAR - raw)
+    return MIN_LOGVAR + jax.nn.softplus(lv - MIN_LOGVAR)
+
+
+def gaussian_nll(mean: jax.Array, logvar: jax.Array, y: jax.Array) -> jax.Array:
+    """Mean over rows of the Gaussian NLL summed over output dimensions (constant dropped)."""
+    return jnp.mean(jnp.sum(0.5 * (logvar + (y - mean) ** 2 * jnp.exp(-logvar)), axis=-1))
+
+
+class _NetModel(TransitionModel):
+    """Shared plumbing of the two network models."""
+
+    n: int
+    m: int
+    hidden: tuple[int, ...]
+
+    @property
+    def state_dim(self) -> int:
+        return self.n
+
+    @property
+    def action_dim(self) -> int:
+        return self.m
+
+    def net(self) -> MLP:
+        return MLP(self.hidden, 2 * self.n, getattr(self, "dropout", 0.0))
+
+    def head(self, net_params: Any, z: jax.Array, key: jax.Array | None) -> tuple[jax.Array, jax.Array]:
+        """Normalised (mean, logvar) of the state change at z (..., d); dropout on iff ``key`` is given."""
+        if key is None:
+            out = self.net().apply(net_params, z, deterministic=True)
+        else:
+            out = self.net().apply(net_params, z, deterministic=False, rngs={"dropout": key})
+        return out[..., : self.n], bounded_logvar(out[..., self.n:])
+
+    def static_config(self) -> dict[str, Any]:
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["hidden"] = list(self.hidden)
+        return d
+
+    @classmethod
+    def from_static_config(cls, d: dict[str, Any]):
+        d = dict(d)
+        d["hidden"] = tuple(d["hidden"])
+        return cls(**d)
+
+    def params_template(self) -> BNNParams:
+        return BNNParams(Normalizer.template(), None)
+
+
+@dataclasses.dataclass(frozen=True)
+class DropoutBNN(_NetModel):
+    n: int
+    m: int
+    hidden: tuple[int, ...] = (200, 200)
+    dropout: float = 0.05
+    num_moment_samples: int = 64
+
+    model_type: ClassVar[str] = "bnn"
+
+    def predict(self, params: BNNParams, x, u):
+        """Mixture moments over ``num_moment_samples`` dropout masks (fixed keys: deterministic)."""
+        z = params.norm.inputs(x, u)
+        keys = jax.random.split(jax.random.key(0), self.num_moment_samples)
+        mu, lv = jax.vmap(lambda k: self.head(params.net, z, k))(keys)
+        mean = jnp.mean(mu, 0)
+        var = jnp.mean(jnp.exp(lv), 0) + jnp.var(mu, 0)
+        return params.norm.next_state(x, mean, var)
+
+    def sample_next(self, params: BNNParams, x, u, *, key, particle=0):
+        k_mask, k_noise = jax.random.split(key)
+        mu, lv = self.head(params.net, params.norm.inputs(x, u), k_mask)
+        delta = mu + jnp.exp(0.5 * lv) * jax.random.normal(k_noise, mu.shape, mu.dtype)
+        return params.norm.next_state(x, delta, jnp.zeros_like(delta))[0]
+
+
+@dataclasses.dataclass(frozen=True)
+class EnsembleBNN(_NetModel):
+    n: int
+    m: int
+    hidden: tuple[int, ...] = (200, 200)
+    members: int = 5
+
+    model_type: ClassVar[str] = "ensemble"
+
+    def member_heads(self, params: BNNParams, z: jax.Array):
+        """(E, ..., n) means and log-variances of every member at z (..., d)."""
+        return jax.vmap(lambda p: self.head(p, z, None))(params.net)
+
+    def predict(self, params: BNNParams, x, u):
+        mu, lv = self.member_heads(params, params.norm.inputs(x, u))
+        mean = jnp.mean(mu, 0)
+        var = jnp.mean(jnp.exp(lv), 0) + jnp.var(mu, 0)
+        return params.norm.next_state(x, mean, var)
+
+    def sample_next(self, params: BNNParams, x, u, *, key, particle=0):
+        member = jnp.asarray(particle) % self.members
+        net = jax.tree.map(lambda a: a[member], params.net)
+        mu, lv = self.head(net, params.norm.inputs(x, u), None)
+        delta = mu + jnp.exp(0.5 * lv) * jax.random.normal(key, mu.shape, mu.dtype)
+        return params.norm.next_state(x, delta, jnp.zeros_like(delta))[0]
+
+    def sample_particles(self, params: BNNParams, particles: jax.Array, u: jax.Array, *, key: jax.Array):
+        """Particle i through member i mod E, without copying member weights per particle: the
+        particles are grouped by member and each member runs once on its group."""
+        m_count, e = particles.shape[0], self.members
+        groups = -(-m_count // e)
+        pad = groups * e - m_count
+        xs = jnp.concatenate([particles, jnp.broadcast_to(particles[:1], (pad, self.n))]) if pad else particles
+        xs = xs.reshape(groups, e, self.n).swapaxes(0, 1)  # (E, G, n): row i*E + j -> member j
+        z = params.norm.inputs(xs, jnp.broadcast_to(u, xs.shape[:-1] + u.shape[-1:]))
+        mu, lv = jax.vmap(lambda p, zz: self.head(p, zz, None))(params.net, z)
+        eps = jax.random.normal(key, (groups * e, self.n), mu.dtype).reshape(groups, e, self.n).swapaxes(0, 1)
+        delta = mu + jnp.exp(0.5 * lv) * eps
+        out = params.norm.next_state(xs, delta, jnp.zeros_like(delta))[0]
+        return out.swapaxes(0, 1).reshape(groups * e, self.n)[:m_count]
+
+
+def _prepare(batch: TransitionBatch, cfg: BNNConfig, what: str):
+    b = check_batch(batch, what, min_rows=2)
+    if not cfg.use_failed:
+        b = b.replace(**{f.name: getattr(b, f.name)[~b.failed] for f in dataclasses.fields(b)})
+    tr, va = holdout_split(b, cfg.train.val_fraction, seed=1)
+    norm = Normalizer.fit(tr.x, tr.u, tr.x_next - tr.x)
+
+    def arrays(t):
+        return dict(z=np.asarray(norm.inputs(t.x, t.u)), y=np.asarray(norm.targets(t.x, t.x_next)))
+
+    return b, norm, arrays(tr), arrays(va)
+
+
+def fit_bnn(batch: TransitionBatch, cfg: BNNConfig | dict | None = None, *, key: jax.Array,
+            progress: bool = True) -> tuple[DropoutBNN, BNNParams, dict[str, Any]]:
+    """Train an MC-dropout BNN; returns ``(model, params, info)``."""
+    cfg = as_config(cfg, BNNConfig, "bnn")
+    b, norm, tr, va = _prepare(batch, cfg, "bnn")
+    model = DropoutBNN(n=b.x.shape[1], m=b.u.shape[1], hidden=cfg.hidden, dropout=cfg.dropout,
+                       num_moment_samples=cfg.num_moment_samples)
+    k_init, k_train = jax.random.split(key)
+    net = model.net().init(k_init, jnp.zeros((1, model.n + model.m), norm.in_mean.dtype))
+
+    def loss_fn(p, batch, k):
+        mu, lv = model.head(p, batch["z"], k)
+        return gaussian_nll(mu, lv, batch["y"])
+
+    best, history = train_fit(net, loss_fn, tr, va, cfg.train, key=k_train, desc="bnn", progress=progress)
+    return model, BNNParams(norm, best), dict(n_train=len(tr["z"]), n_val=len(va["z"]), history=history)
+
+
+def fit_ensemble(batch: TransitionBatch, cfg: BNNConfig | dict | None = None, *, key: jax.Array,
+                 progress: bool = True) -> tuple[EnsembleBNN, BNNParams, dict[str, Any]]:
+    """Train a deep ensemble of ``cfg.members`` networks in one vmapped step; ``(model, params, info)``."""
+    cfg = as_config(cfg, BNNConfig, "ensemble")
+    b, norm, tr, va = _prepare(batch, cfg, "ensemble")
+    model = EnsembleBNN(n=b.x.shape[1], m=b.u.shape[1], hidden=cfg.hidden, members=cfg.members)
+    k_init, k_train = jax.random.split(key)
+    dummy = jnp.zeros((1, model.n + model.m), norm.in_mean.dtype)
+    net = jax.vmap(lambda k: model.net().init(k, dummy))(jax.random.split(k_init, cfg.members))
+
+    def loss_fn(p, batch, _k):
+        mu, lv = model.head(p, batch["z"], None)
+        return gaussian_nll(mu, lv, batch["y"])
+
+    best, history = train_fit(net, loss_fn, tr, va, cfg.train, key=k_train, members=cfg.members, desc="ensemble",
+                              progress=progress)
+    return model, BNNParams(norm, best), dict(n_train=len(tr["z"]), n_val=len(va["z"]), history=history)

@@ -1,0 +1,371 @@
+"""Exact k-nearest-neighbour search on the device, for the local GP (Sec. 4.1.1).
+
+Two searches behind one call, ``knn(spec, index, queries, k)``:
+
+- ``brute``: every query against every training point, in blocks of training points scanned with
+  ``lax.scan`` while a running top-k is kept, so memory stays ``O(query_block * (block + k))`` for any
+  N. Right on a GPU.
+- ``grid``: the normalised inputs are cut into cells (uniform cells along continuous dimensions; one
+  cell per value along dimensions that take few, well-separated values, such as a discrete action);
+  the points are sorted by cell. A query scans the cells within ``ring`` cells of its own and keeps the
+  top k. The result is exact when k candidates were found, no scanned cell held more than ``cap``
+  points, and the k-th distance is no larger than the distance from the query to the edge of the
+  scanned block (every point outside lies farther). Queries that fail the check are searched again
+  with one more ring, and so on for ``levels`` rings, then by brute force: the answer is always the
+  exact k nearest neighbours. Fast on a CPU, where brute force over millions of points dominates.
+
+Both are written for a flat batch of queries; ``jax.vmap`` over queries (for example over beliefs in
+the planner) is caught by a ``custom_vmap`` rule that flattens the batch into one search, so the
+data-dependent fallback loop runs once for all queries rather than once per vmapped lane.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import itertools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+
+@dataclasses.dataclass(frozen=True)
+class IndexSpec:
+    """Static part of a neighbour index (shapes and search settings).
+
+    kind: "grid" or "brute"; shape: cells per dimension; ring: cells searched on each side of the
+    query's cell per dimension at the first level; levels: extra rings tried before brute force;
+    cap: slots read per cell; block: training points per brute-force block; query_block: queries per
+    brute-force chunk; fallback_chunk: queries re-searched at once by a fallback level.
+    """
+
+    kind: str = "grid"
+    shape: tuple[int, ...] = ()
+    ring: tuple[int, ...] = ()
+    levels: int = 2
+    caps: tuple[int, ...] = ()
+    strip: int = 0
+    block: int = 8192
+    query_block: int = 2048
+    fallback_chunk: int = 512
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @staticmethod
+    def from_dict(d: dict) -> IndexSpec:
+        d = dict(d)
+        for f in ("shape", "ring", "caps"):
+            d[f] = tuple(int(v) for v in d.get(f, ()))
+        return IndexSpec(**d)
+
+
+@struct.dataclass
+class NeighborIndex:
+    """Arrays of a neighbour index.
+
+    points: (N, d) training inputs, sorted by cell (grid) or as given (brute);
+    order: (N,) int32 original row of each sorted point;
+    cell_start: (C + 1,) int32 first sorted position of each cell (grid; (1,) for brute);
+    edges: (d, E) float interior cell edges per dimension, padded with +inf.
+    """
+
+    points: jax.Array
+    order: jax.Array
+    cell_start: jax.Array
+    edges: jax.Array
+
+    @property
+    def size(self) -> int:
+        return int(self.points.shape[0])
+
+
+# --------------------------------------------------------------------------------------------------
+# Building (host side, once per dataset)
+# --------------------------------------------------------------------------------------------------
+def build_index(points, k: int, *, kind: str = "grid", cell_quantile: float = 0.9, cell_scale: float = 1.0,
+                max_discrete: int = 64, max_cap: int = 4096, levels: int = 2, block: int = 8192,
+                query_block: int = 2048, fallback_chunk: int = 512, max_cells: int | None = None,
+                seed: int = 0) -> tuple[IndexSpec, NeighborIndex]:
+    """Build a neighbour index over ``points`` (N, d) for searches of ``k`` neighbours.
+
+    The grid's cell width along continuous dimensions is ``cell_scale`` times the ``cell_quantile``
+    of the k-th neighbour distance of a sample of the points (measured with scipy's cKDTree, host
+    side). Dimensions with at most ``max_discrete`` distinct values spaced wider than twice that get
+    one cell per value and are searched only in the query's own cell (ring 0).
+    """
+    pts = np.asarray(points)
+    if pts.ndim != 2:
+        raise ValueError(f"knn: points must be (N, d), got shape {pts.shape}")
+    n, d = pts.shape
+    check_k(k, n)
+    if not np.all(np.isfinite(pts)):
+        bad = int(np.sum(~np.all(np.isfinite(pts), axis=1)))
+        raise ValueError(f"knn: {bad} of {n} points have NaN or inf coordinates")
+    if kind == "brute":
+        spec = IndexSpec(kind="brute", block=block, query_block=query_block, fallback_chunk=fallback_chunk,
+                         levels=0)
+        index = NeighborIndex(jnp.asarray(pts), jnp.arange(n, dtype=jnp.int32), jnp.zeros((1,), jnp.int32),
+                              jnp.full((d, 1), jnp.inf, pts.dtype))
+        return spec, index
+    if kind != "grid":
+        raise ValueError(f"knn: kind {kind!r} is not one of 'grid', 'brute'")
+
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(seed)
+    sample = pts[rng.choice(n, size=min(n, 2048), replace=False)].astype(np.float64)
+    tree = cKDTree(pts.astype(np.float64))
+    # The sample is part of the points, so its (k+1)-th neighbour stands for a new query's k-th.
+    kk = min(k + 1, n)
+    dk, _ = tree.query(sample, k=kk)
+    dk = dk.reshape(len(sample), -1)[:, -1]
+    lo, hi = pts.min(0).astype(np.float64), pts.max(0).astype(np.float64)
+    h = max(float(np.quantile(dk, cell_quantile)) * cell_scale, 1e-6 * float(np.max(hi - lo)), 1e-30)
+    max_cells = max_cells or max(4 * n, 1 << 16)
+
+    def make_edges(h: float):
+        edges, rings = [], []
+        for j in range(d):
+            vals = np.unique(pts[:, j])
+            if 1 < len(vals) <= max_discrete and np.min(np.diff(vals)) > 2 * h:
+                edges.append(0.5 * (vals[1:] + vals[:-1]))  # one cell per value
+                rings.append(0)
+            elif hi[j] - lo[j] <= h or len(vals) == 1:
+                edges.append(np.zeros((0,)))
+                rings.append(0)
+            else:
+                g = int(np.floor((hi[j] - lo[j]) / h))
+                edges.append(lo[j] + h * np.arange(1, g))
+                rings.append(1)
+        return edges, rings
+
+    edges, rings = make_edges(h)
+    while int(np.prod([len(e) + 1 for e in edges], dtype=np.float64)) > max_cells:
+        h *= 1.25  # too many cells for a dense cell table: coarser cells, more points per cell
+        edges, rings = make_edges(h)
+    shape = tuple(len(e) + 1 for e in edges)
+    # Cells are numbered with the "strip" dimension (a searched dimension with the most cells) last, so
+    # that the cells of a block adjacent along it are contiguous in sorted order: one range per strip.
+    searched = [j for j in range(d) if rings[j] > 0]
+    strip = max(searched, key=lambda j: shape[j]) if searched else d - 1
+    strides = _strides(shape, strip)
+    coords = np.stack([np.searchsorted(e, pts[:, j], side="right") for j, e in enumerate(edges)], 1)
+    cell = coords.astype(np.int64) @ strides
+    order = np.argsort(cell, kind="stable")
+    counts = np.bincount(cell, minlength=int(np.prod(shape)))
+    cell_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+    caps = []
+    for level in range(levels + 1):
+        r = rings[strip] + level if rings[strip] > 0 else 0
+        r = min(r, shape[strip] - 1)
+        # Most points in any 2r+1 consecutive cells along the strip dimension.
+        c = np.moveaxis(counts.reshape([shape[j] for j in range(d) if j != strip] + [shape[strip]]), -1, 0)
+        csum = np.concatenate([np.zeros((1,) + c.shape[1:], np.int64), np.cumsum(c, axis=0)])
+        hi_i = np.minimum(np.arange(shape[strip]) + r + 1, shape[strip])
+        lo_i = np.maximum(np.arange(shape[strip]) - r, 0)
+        window = csum[hi_i] - csum[lo_i]
+        n_strips = int(np.prod([2 * (min(rings[j] + level, shape[j] - 1) if rings[j] > 0 else 0) + 1
+                                for j in range(d) if j != strip]))
+        cap = int(min(max(int(window.max()), 1), max_cap))
+        caps.append(max(cap, -(-k // n_strips)))  # every level must offer at least k slots
+    width = max(max(len(e) for e in edges), 1)
+    edge_arr = np.full((d, width), np.inf, pts.dtype)
+    for j, e in enumerate(edges):
+        edge_arr[j, : len(e)] = e
+    spec = IndexSpec(kind="grid", shape=shape, ring=tuple(rings), levels=levels, caps=tuple(caps), strip=strip,
+                     block=block, query_block=query_block, fallback_chunk=fallback_chunk)
+    index = NeighborIndex(jnp.asarray(pts[order]), jnp.asarray(order.astype(np.int32)), jnp.asarray(cell_start),
+                          jnp.asarray(edge_arr))
+    return spec, index
+
+
+def _strides(shape: tuple[int, ...], strip: int) -> np.ndarray:
+    d = len(shape)
+    major = [j for j in range(d) if j != strip] + [strip]
+    strides = np.zeros(d, np.int64)
+    acc = 1
+    for j in reversed(major):
+        strides[j] = acc
+        acc *= shape[j]
+    return strides
+
+
+def check_k(k: int, n: int) -> None:
+    if not isinstance(k, int | np.integer) or k <= 0:
+        raise ValueError(f"knn: k = {k!r} must be a positive integer")
+    if n == 0:
+        raise ValueError("knn: the training set is empty (N = 0)")
+    if k > n:
+        raise ValueError(f"knn: k = {k} neighbours requested but the training set has only N = {n} points")
+
+
+# --------------------------------------------------------------------------------------------------
+# Searching (device side)
+# --------------------------------------------------------------------------------------------------
+def knn(spec: IndexSpec, index: NeighborIndex, queries: jax.Array, k: int) -> tuple[jax.Array, jax.Array]:
+    """Exact k nearest neighbours of ``queries`` (Q, d) or (d,).
+
+    Returns ``(sqdist, pos)``, each (Q, k) (or (k,)), sorted by distance; ``pos`` indexes
+    ``index.points`` (``index.order[pos]`` is the row in the points the index was built from).
+    """
+    if k > index.points.shape[0]:
+        check_k(k, index.points.shape[0])
+    single = queries.ndim == 1
+    q = queries[None] if single else queries
+    d2, pos = _search_fn(spec, k)(index, q)
+    return (d2[0], pos[0]) if single else (d2, pos)
+
+
+@functools.lru_cache(maxsize=64)
+def _search_fn(spec: IndexSpec, k: int):
+    impl = functools.partial(_search_flat, spec, k)
+
+    @jax.custom_batching.custom_vmap
+    def search(index, q):
+        return impl(index, q)
+
+    @search.def_vmap
+    def _rule(axis_size, in_batched, index, q):
+        index_batched, q_batched = in_batched
+        if any(jax.tree.leaves(index_batched)):
+            # A batch of indexes (unusual): search each with its own queries.
+            qq = q if q_batched else jnp.broadcast_to(q, (axis_size,) + q.shape)
+            idx = jax.tree.map(lambda a, b: a if b else jnp.broadcast_to(a, (axis_size,) + a.shape),
+                               index, index_batched)
+            return jax.lax.map(lambda args: impl(*args), (idx, qq)), (True, True)
+        if not q_batched:
+            return search(index, q), (False, False)
+        flat = q.reshape((-1, q.shape[-1]))
+        d2, pos = search(index, flat)
+        shape = q.shape[:-1] + (k,)
+        return (d2.reshape(shape), pos.reshape(shape)), (True, True)
+
+    return search
+
+
+def _search_flat(spec: IndexSpec, k: int, index: NeighborIndex, q: jax.Array):
+    if spec.kind == "brute":
+        return brute_force(index.points, q, k, block=spec.block, query_block=spec.query_block)
+    d2, pos, ok = _chunked(lambda qc: _grid_level(spec, 0, k, index, qc), q, spec.query_block)
+    for level in range(1, spec.levels + 1):
+
+        def fix(idx, level=level):
+            return _grid_level(spec, level, k, index, q[idx])
+
+        d2, pos, ok = _fallback(fix, d2, pos, ok, spec.fallback_chunk)
+
+    def brute(idx):
+        bd, bp = brute_force(index.points, q[idx], k, block=spec.block, query_block=spec.query_block)
+        return bd, bp, jnp.ones(idx.shape, bool)
+
+    d2, pos, _ = _fallback(brute, d2, pos, ok, spec.fallback_chunk)
+    return d2, pos
+
+
+def _chunked(fn, q: jax.Array, chunk: int):
+    """``fn`` over chunks of ``chunk`` queries (``lax.map``), so that memory stays bounded."""
+    nq, d = q.shape
+    if nq <= chunk:
+        return fn(q)
+    nc = -(-nq // chunk)
+    qpad = jnp.concatenate([q, jnp.broadcast_to(q[:1], (nc * chunk - nq, d))])
+    out = jax.lax.map(fn, qpad.reshape(nc, chunk, d))
+    return jax.tree.map(lambda a: a.reshape((nc * chunk,) + a.shape[2:])[:nq], out)
+
+
+def _fallback(fn, d2, pos, ok, chunk):
+    """Re-search the queries with ``ok == False`` in chunks of ``chunk``, on the device."""
+    q_count = ok.shape[0]
+    chunk = min(chunk, q_count)
+
+    def cond(carry):
+        return jnp.any(~carry[3])
+
+    def body(carry):
+        d2, pos, ok, pending = carry
+        idx = jnp.nonzero(~pending, size=chunk, fill_value=q_count)[0]
+        safe = jnp.minimum(idx, q_count - 1)
+        nd, npos, nok = fn(safe)
+        d2 = d2.at[idx].set(nd, mode="drop")
+        pos = pos.at[idx].set(npos, mode="drop")
+        ok = ok.at[idx].set(nok, mode="drop")
+        pending = pending.at[idx].set(True, mode="drop")
+        return d2, pos, ok, pending
+
+    d2, pos, ok, _ = jax.lax.while_loop(cond, body, (d2, pos, ok, ok))
+    return d2, pos, ok
+
+
+def _grid_level(spec: IndexSpec, level: int, k: int, index: NeighborIndex, q: jax.Array):
+    """Top-k among the cells within ``ring + level`` of each query's cell, and whether it is exact."""
+    d = q.shape[-1]
+    ring = tuple(min(r + level, g - 1) if r > 0 else 0 for r, g in zip(spec.ring, spec.shape))
+    cap = spec.caps[level]
+    s = spec.strip
+    shape = jnp.asarray(spec.shape, jnp.int32)
+    strides = jnp.asarray(_strides(spec.shape, s), jnp.int32)
+    coords = jax.vmap(lambda e, z: jnp.searchsorted(e, z, side="right"), in_axes=(0, 1), out_axes=1)(
+        index.edges, q).astype(jnp.int32)  # (Q, d)
+    ranges = [range(-r, r + 1) if j != s else range(1) for j, r in enumerate(ring)]
+    offsets = np.array(list(itertools.product(*ranges)), np.int32).reshape(-1, d)
+    cells = coords[:, None, :] + offsets[None]  # (Q, S, d): the first cell of each strip, before clipping
+    inside = jnp.all((cells >= 0) & (cells < shape), axis=-1)
+    first = cells.at[..., s].set(jnp.maximum(cells[..., s] - ring[s], 0))
+    last = cells.at[..., s].set(jnp.minimum(cells[..., s] + ring[s], spec.shape[s] - 1))
+    first_id = jnp.sum(jnp.clip(first, 0, shape - 1) * strides, axis=-1)
+    last_id = jnp.sum(jnp.clip(last, 0, shape - 1) * strides, axis=-1)
+    start = index.cell_start[first_id]
+    count = jnp.where(inside, index.cell_start[last_id + 1] - start, 0)
+    overflow = jnp.any(count > cap, axis=-1)
+    slot = jnp.arange(cap, dtype=jnp.int32)
+    cand = (start[..., None] + slot).reshape(q.shape[0], -1)  # (Q, S * cap)
+    valid = (slot < count[..., None]).reshape(q.shape[0], -1)
+    cand = jnp.minimum(cand, index.points.shape[0] - 1)
+    diff = index.points[cand] - q[:, None, :]
+    d2 = jnp.where(valid, jnp.sum(diff * diff, axis=-1), jnp.inf)
+    neg, slot_k = jax.lax.top_k(-d2, k)
+    d2k = -neg
+    posk = jnp.take_along_axis(cand, slot_k, axis=-1)
+    # Distance from the query to the nearest face of the scanned block, ignoring faces on the grid's
+    # outer boundary (no training point lies beyond them).
+    ring_a = jnp.asarray(ring, jnp.int32)
+    lo_cell, hi_cell = coords - ring_a, coords + ring_a
+    e_lo = jnp.take_along_axis(index.edges, jnp.clip(lo_cell - 1, 0, index.edges.shape[1] - 1).T, axis=1).T
+    e_hi = jnp.take_along_axis(index.edges, jnp.clip(hi_cell, 0, index.edges.shape[1] - 1).T, axis=1).T
+    down = jnp.where(lo_cell >= 1, q - e_lo, jnp.inf)
+    up = jnp.where(hi_cell <= shape - 2, e_hi - q, jnp.inf)
+    guard = jnp.min(jnp.minimum(down, up), axis=-1)
+    ok = jnp.isfinite(d2k[:, -1]) & ~overflow & (d2k[:, -1] <= guard * guard)
+    return d2k, posk, ok
+
+
+def brute_force(points: jax.Array, queries: jax.Array, k: int, *, block: int = 8192,
+                query_block: int = 2048) -> tuple[jax.Array, jax.Array]:
+    """Exact kNN by scanning blocks of ``points`` (N, d) with a running top-k: (Q, k) sqdist, index."""
+    n, d = points.shape
+    block = min(block, n)
+    nb = -(-n // block)
+    pad = nb * block - n
+    pts = jnp.concatenate([points, jnp.zeros((pad, d), points.dtype)]).reshape(nb, block, d)
+    valid = (jnp.arange(nb * block) < n).reshape(nb, block)
+
+    def one_chunk(qc):
+        def body(carry, blk):
+            best_d, best_i = carry
+            p, v, b = blk
+            diff = qc[:, None, :] - p[None]
+            dist = jnp.where(v, jnp.sum(diff * diff, -1), jnp.inf)
+            alld = jnp.concatenate([best_d, dist], axis=1)
+            alli = jnp.concatenate([best_i, jnp.broadcast_to(b * block + jnp.arange(block, dtype=jnp.int32),
+                                                             dist.shape)], axis=1)
+            neg, sel = jax.lax.top_k(-alld, k)
+            return (-neg, jnp.take_along_axis(alli, sel, axis=1)), None
+
+        init = (jnp.full((qc.shape[0], k), jnp.inf, points.dtype), jnp.zeros((qc.shape[0], k), jnp.int32))
+        (bd, bi), _ = jax.lax.scan(body, init, (pts, valid, jnp.arange(nb, dtype=jnp.int32)))
+        return bd, bi
+
+    return _chunked(one_chunk, queries, query_block)

@@ -1,0 +1,209 @@
+"""The local GP against an exact float64 GP (scikit-learn) on the same neighbour set (cKDTree)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+from beliefjax.models import GPHyper, ModelInputError, fit_gp, load, save
+from beliefjax.types import TransitionBatch
+
+K = 25
+
+
+@pytest.fixture
+def x64():
+    prev = jax.config.jax_enable_x64
+    jax.config.update("jax_enable_x64", True)
+    yield
+    jax.config.update("jax_enable_x64", prev)
+
+
+def make_batch(n=1500, seed=0, dtype=np.float64):
+    """A smooth 2-D system with state-dependent noise and 8 discrete actions."""
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(-1, 1, (n, 2))
+    acts = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)], float)
+    u = acts[rng.integers(0, 8, n)]
+    noise = np.where(x[:, :1] > 0, 0.05, 0.01)
+    x_next = x + 0.1 * u + 0.05 * np.sin(3 * x[:, ::-1]) + noise * rng.normal(size=(n, 2))
+    return TransitionBatch(x=x.astype(dtype), u=u.astype(dtype), x_next=x_next.astype(dtype),
+                           failed=np.zeros(n, bool), episode=np.arange(n) // 10,
+                           step=(np.arange(n) % 10).astype(np.int32))
+
+
+def sklearn_reference(params, hyper, x, u, k=K):
+    """Exact GP per output dimension on the cKDTree neighbours of the normalised query."""
+    norm = params.norm
+    pts = np.asarray(params.index.points, np.float64)
+    targets = np.asarray(params.targets, np.float64)
+    z = (np.concatenate([x, u]) - np.asarray(norm.in_mean)) / np.asarray(norm.in_std)
+    _, nb = cKDTree(pts).query(z, k=k)
+    mean, var = [], []
+    for j in range(targets.shape[1]):
+        kern = ConstantKernel(np.exp(float(hyper.log_sf2[j])), "fixed") * RBF(np.exp(np.asarray(hyper.log_ls[j])),
+                                                                              "fixed") \
+            + WhiteKernel(np.exp(float(hyper.log_sn2[j])), "fixed")
+        gpr = GaussianProcessRegressor(kern, alpha=1e-6, optimizer=None, normalize_y=False)
+        gpr.fit(pts[nb], targets[nb, j])
+        m, s = gpr.predict(z[None], return_std=True)
+        mean.append(m[0])
+        var.append(s[0] ** 2)
+    om, os_ = np.asarray(norm.out_mean, np.float64), np.asarray(norm.out_std, np.float64)
+    return x + om + os_ * np.array(mean), os_**2 * np.array(var)
+
+
+def _cfg(**kw):
+    base = dict(k=K, hyper_mode="global", fit_neighborhoods=32, fit_steps=30, num_anchors=40, anchor_steps=20,
+                anchor_chunk=40, chunk=64)
+    base.update(kw)
+    return base
+
+
+def _queries(batch, n=12, seed=3):
+    rng = np.random.default_rng(seed)
+    i = rng.integers(0, len(batch.x), n)
+    return batch.x[i] + rng.normal(0, 0.03, (n, 2)).astype(batch.x.dtype), batch.u[i]
+
+
+@pytest.mark.parametrize("dtype,rtol", [(np.float64, 1e-6), (np.float32, 5e-4)])
+def test_local_gp_equals_exact_gp(x64, dtype, rtol):
+    if dtype == np.float32:
+        jax.config.update("jax_enable_x64", False)
+    batch = make_batch(dtype=dtype)
+    model, params, _ = fit_gp(batch, _cfg(), key=jax.random.key(0), progress=False)
+    xs, us = _queries(batch)
+    mean, var = jax.jit(jax.vmap(model.predict, in_axes=(None, 0, 0)))(params, jnp.asarray(xs), jnp.asarray(us))
+    for i in range(len(xs)):
+        rm, rv = sklearn_reference(params, params.hyper, xs[i].astype(np.float64), us[i].astype(np.float64))
+        np.testing.assert_allclose(np.asarray(mean[i], np.float64) - xs[i], rm - xs[i], rtol=rtol, atol=rtol * 1e-2)
+        np.testing.assert_allclose(np.asarray(var[i], np.float64), rv, rtol=rtol)
+
+
+def test_anchor_mode_uses_nearest_anchor(x64):
+    batch = make_batch(seed=1)
+    model, params, info = fit_gp(batch, _cfg(hyper_mode="anchors"), key=jax.random.key(1), progress=False)
+    assert info["anchors"]["lml_end"] > info["anchors"]["lml_start"]
+    xs, us = _queries(batch, n=6, seed=4)
+    mean, var = jax.jit(jax.vmap(model.predict, in_axes=(None, 0, 0)))(params, jnp.asarray(xs), jnp.asarray(us))
+    anchors = np.asarray(params.anchor_index.points)
+    # The anchors really differ (per-anchor fits), so picking the wrong one would show.
+    assert np.ptp(np.asarray(params.hyper.log_sn2), axis=0).min() > 0.1
+    for i in range(len(xs)):
+        z = (np.concatenate([xs[i], us[i]]) - np.asarray(params.norm.in_mean)) / np.asarray(params.norm.in_std)
+        a = int(cKDTree(anchors).query(z, k=1)[1])
+        h = jax.tree.map(lambda v, a=a: np.asarray(v)[a], params.hyper)
+        rm, rv = sklearn_reference(params, h, xs[i], us[i])
+        np.testing.assert_allclose(np.asarray(mean[i]), rm, rtol=1e-6)
+        np.testing.assert_allclose(np.asarray(var[i]), rv, rtol=1e-6)
+
+
+def test_fitting_increases_marginal_likelihood():
+    batch = make_batch(n=1200, seed=2, dtype=np.float32)
+    _, _, info = fit_gp(batch, _cfg(init_noise_var=1.0, init_lengthscale=0.05), key=jax.random.key(2),
+                        progress=False)
+    g = info["global"]
+    assert g["lml_end"] > g["lml_start"] + 5.0, g
+
+
+def test_mean_mode_and_batched_beliefs(x64):
+    batch = make_batch(seed=5)
+    model, params, _ = fit_gp(batch, _cfg(neighbor_mode="mean"), key=jax.random.key(5), progress=False)
+    rng = np.random.default_rng(6)
+    centers = rng.uniform(-0.8, 0.8, (3, 2))
+    parts = centers[:, None, :] + rng.normal(0, 0.02, (3, 7, 2))
+    u = np.array([[1.0, 0.0], [0.0, -1.0], [1.0, 1.0]])
+    # Mean mode: every particle regressed on the neighbour set of the belief mean (exact GP reference).
+    mean, var = jax.jit(model.predict_particles)(params, jnp.asarray(parts[0]), jnp.asarray(u[0]))
+    norm = params.norm
+    pts, targets = np.asarray(params.index.points), np.asarray(params.targets)
+    zbar = (np.concatenate([parts[0].mean(0), u[0]]) - np.asarray(norm.in_mean)) / np.asarray(norm.in_std)
+    _, nb = cKDTree(pts).query(zbar, k=K)
+    h = params.hyper
+    for j in range(2):
+        kern = ConstantKernel(np.exp(float(h.log_sf2[j])), "fixed") * RBF(np.exp(np.asarray(h.log_ls[j])), "fixed") \
+            + WhiteKernel(np.exp(float(h.log_sn2[j])), "fixed")
+        gpr = GaussianProcessRegressor(kern, alpha=1e-6, optimizer=None).fit(pts[nb], targets[nb, j])
+        zs = np.concatenate([parts[0], np.repeat(u[:1], 7, 0)], 1)
+        zs = (zs - np.asarray(norm.in_mean)) / np.asarray(norm.in_std)
+        m, s = gpr.predict(zs, return_std=True)
+        np.testing.assert_allclose(np.asarray(mean[:, j]), parts[0][:, j] + float(norm.out_mean[j])
+                                   + float(norm.out_std[j]) * m, rtol=1e-6)
+        np.testing.assert_allclose(np.asarray(var[:, j]), float(norm.out_std[j]) ** 2 * s**2, rtol=1e-6)
+    # All particles of many beliefs in one call (vmap over beliefs) == one belief at a time; both modes.
+    keys = jax.random.split(jax.random.key(7), 3)
+    for mode in ("mean", "particle"):
+        mdl = model.with_neighbor_mode(mode)
+        many = jax.jit(jax.vmap(lambda p, a, k, mdl=mdl: mdl.sample_particles(params, p, a, key=k)))(
+            jnp.asarray(parts), jnp.asarray(u), keys)
+        one = jax.jit(lambda p, a, k, mdl=mdl: mdl.sample_particles(params, p, a, key=k))
+        for b in range(3):
+            np.testing.assert_allclose(np.asarray(many[b]), np.asarray(one(jnp.asarray(parts[b]), jnp.asarray(u[b]),
+                                                                           keys[b])), rtol=1e-9, atol=1e-12)
+    # Particle mode == the per-particle predictive of each particle, drawn with the same noise.
+    mdl = model.with_neighbor_mode("particle")
+    pm, pv = jax.jit(mdl.predict_particles)(params, jnp.asarray(parts[1]), jnp.asarray(u[1]))
+    ref = jax.vmap(lambda x: mdl.predict(params, x, jnp.asarray(u[1])))(jnp.asarray(parts[1]))
+    np.testing.assert_allclose(np.asarray(pm), np.asarray(ref[0]), rtol=1e-10)
+    np.testing.assert_allclose(np.asarray(pv), np.asarray(ref[1]), rtol=1e-10)
+
+
+def test_samples_follow_predictive():
+    batch = make_batch(n=800, seed=8, dtype=np.float32)
+    model, params, _ = fit_gp(batch, _cfg(fit_steps=5), key=jax.random.key(8), progress=False)
+    x, u = jnp.asarray(batch.x[0]), jnp.asarray(batch.u[0])
+    parts = jnp.broadcast_to(x, (4000, 2))
+    s = np.asarray(jax.jit(model.sample_particles)(params, parts, u, key=jax.random.key(9)))
+    mean, var = model.predict(params, x, u)
+    n = len(s)
+    mean, var = np.asarray(mean), np.asarray(var)
+    assert np.all(np.abs(s.mean(0) - mean) < 5 * np.sqrt(var / n)), (s.mean(0), mean)
+    assert np.all(np.abs(s.var(0) / var - 1) < 5 * np.sqrt(2 / n)), (s.var(0), var)
+
+
+def test_checkpoint_round_trip(tmp_path):
+    batch = make_batch(n=600, seed=9, dtype=np.float32)
+    model, params, _ = fit_gp(batch, _cfg(hyper_mode="anchors", fit_steps=5, anchor_steps=3), key=jax.random.key(3),
+                              progress=False)
+    path = save(tmp_path / "gp.msgpack", model, params, config=dict(k=K), dataset="abc")
+    m2, p2 = load(path, expected="gp")
+    assert m2 == model
+    xs, us = _queries(batch)
+    a = jax.vmap(model.predict, in_axes=(None, 0, 0))(params, jnp.asarray(xs), jnp.asarray(us))
+    b = jax.vmap(m2.predict, in_axes=(None, 0, 0))(p2, jnp.asarray(xs), jnp.asarray(us))
+    for u, v in zip(a, b):
+        np.testing.assert_array_equal(np.asarray(u), np.asarray(v))
+    with pytest.raises(ValueError, match="holds a 'gp' model .* expected classifier"):
+        load(path, expected="classifier")
+
+
+def test_bad_input():
+    good = make_batch(n=300, dtype=np.float32)
+    x = good.x.copy()
+    x[[5, 9, 11]] = np.inf
+    with pytest.raises(ModelInputError, match="3 of 300 rows have NaN or inf in field 'x'"):
+        fit_gp(good.replace(x=x), _cfg(), key=jax.random.key(0))
+    xn = good.x_next.copy()
+    xn[4, 1] = np.nan
+    with pytest.raises(ModelInputError, match="1 of 300 rows have NaN or inf in field 'x_next'"):
+        fit_gp(good.replace(x_next=xn), _cfg(), key=jax.random.key(0))
+    with pytest.raises(ModelInputError, match="field 'x_next' has shape \\(300, 3\\), expected \\(300, 2\\)"):
+        fit_gp(good.replace(x_next=np.zeros((300, 3), np.float32)), _cfg(), key=jax.random.key(0))
+    with pytest.raises(ModelInputError, match="field 'u' has shape"):
+        fit_gp(good.replace(u=np.zeros((299, 2), np.float32)), _cfg(), key=jax.random.key(0))
+    empty = good.replace(**{f: getattr(good, f)[:0] for f in ("x", "u", "x_next", "failed", "episode", "step")})
+    with pytest.raises(ModelInputError, match="empty"):
+        fit_gp(empty, _cfg(), key=jax.random.key(0))
+    with pytest.raises(ModelInputError, match="k = 400 neighbours requested but the training set has only N = 300"):
+        fit_gp(good, _cfg(k=400), key=jax.random.key(0))
+    with pytest.raises(ModelInputError, match="hyper_mode"):
+        fit_gp(good, _cfg(hyper_mode="local"), key=jax.random.key(0))
+    with pytest.raises(ModelInputError, match="unknown config field"):
+        fit_gp(good, _cfg(kk=3), key=jax.random.key(0))
+
+
+def test_hyper_template_roundtrip_fields():
+    assert GPHyper.template().log_ls is None

@@ -1,0 +1,73 @@
+"""The device kNN (grid index and blocked brute force) against scipy's cKDTree."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from beliefjax.models.knn import build_index, knn
+
+
+@pytest.fixture
+def x64():
+    prev = jax.config.jax_enable_x64
+    jax.config.update("jax_enable_x64", True)
+    yield
+    jax.config.update("jax_enable_x64", prev)
+
+
+def _data(rng, n=3000):
+    """Clustered continuous coordinates plus one discrete column (like a discrete action)."""
+    centers = rng.uniform(-2, 2, (6, 2))
+    x = centers[rng.integers(0, 6, n)] + rng.normal(0, rng.uniform(0.05, 0.6, (n, 1)), (n, 2))
+    a = rng.choice([-1.5, 0.0, 1.5], size=(n, 1))
+    return np.concatenate([x, a], axis=1)
+
+
+def _queries(rng, pts, q=400):
+    near = pts[rng.integers(0, len(pts), q)] + rng.normal(0, 0.05, (q, pts.shape[1]))
+    far = rng.uniform(-6, 6, (40, pts.shape[1]))  # outside the data: exercises the grid's outer cells
+    return np.concatenate([near, far])
+
+
+@pytest.mark.parametrize("kind,opts", [("grid", {}), ("grid", dict(cell_quantile=0.05, max_cap=8, levels=1)),
+                                       ("brute", dict(block=257, query_block=100))])
+def test_knn_matches_ckdtree_x64(x64, kind, opts):
+    rng = np.random.default_rng(0)
+    pts, k = _data(rng), 15
+    q = _queries(rng, pts)
+    spec, index = build_index(pts, k, kind=kind, **opts)
+    d2, pos = jax.jit(lambda i, z: knn(spec, i, z, k))(index, jnp.asarray(q))
+    ref_d, ref_i = cKDTree(pts).query(q, k=k)
+    np.testing.assert_allclose(np.sqrt(np.asarray(d2)), ref_d, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(np.asarray(index.order)[np.asarray(pos)], ref_i)
+
+
+def test_knn_float32_and_vmap_flattening():
+    rng = np.random.default_rng(1)
+    pts = _data(rng).astype(np.float32)
+    q = _queries(rng, pts, q=200).astype(np.float32)
+    spec, index = build_index(pts, 10)
+    flat = jax.jit(lambda i, z: knn(spec, i, z, 10))(index, jnp.asarray(q))
+    ref_d, _ = cKDTree(pts.astype(np.float64)).query(q.astype(np.float64), k=10)
+    np.testing.assert_allclose(np.sqrt(np.asarray(flat[0])), ref_d, rtol=2e-5, atol=2e-6)
+    # vmap over a batch of query sets (as over beliefs) and over single queries: same answer.
+    batched = jax.jit(jax.vmap(lambda z: knn(spec, index, z, 10)))(jnp.asarray(q[:240]).reshape(4, 60, -1))
+    single = jax.jit(jax.vmap(jax.vmap(lambda z: knn(spec, index, z, 10))))(jnp.asarray(q[:240]).reshape(4, 60, -1))
+    np.testing.assert_array_equal(np.asarray(batched[1]).reshape(240, 10), np.asarray(flat[1])[:240])
+    np.testing.assert_array_equal(np.asarray(single[1]).reshape(240, 10), np.asarray(flat[1])[:240])
+
+
+def test_knn_bad_input():
+    pts = np.random.default_rng(2).normal(size=(50, 3))
+    with pytest.raises(ValueError, match="k = 60 neighbours requested but the training set has only N = 50"):
+        build_index(pts, 60)
+    with pytest.raises(ValueError, match="empty"):
+        build_index(np.zeros((0, 3)), 1)
+    bad = pts.copy()
+    bad[[3, 7], 1] = np.nan
+    with pytest.raises(ValueError, match="2 of 50 points have NaN or inf"):
+        build_index(bad, 5)
+    with pytest.raises(ValueError, match="must be \\(N, d\\)"):
+        build_index(pts[:, 0], 5)
