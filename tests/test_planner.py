@@ -134,3 +134,30 @@ def test_goal_outside_workspace_and_wrong_belief_raise():
         PlannerConfig.preset("fastest")
     with pytest.raises(ValueError, match="unknown field"):
         PlannerConfig.preset("robust", particle=3)
+
+
+@pytest.mark.parametrize("algorithm", ["robust", "mean_only", "standard"])
+def test_planner_yaml_matches_preset(algorithm):
+    from omegaconf import OmegaConf
+
+    from beliefjax.config import CONF_DIR
+    from beliefjax.planner import from_dict
+
+    node = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "planner" / f"{algorithm}.yaml"))
+    cfg = from_dict(node)
+    preset = PlannerConfig.preset(algorithm, **{k: v for k, v in node.items() if k not in (
+        "algorithm", "particles", "mean_only", "deterministic", "validity_threshold")})
+    assert (cfg.particles, cfg.mean_only, cfg.deterministic, cfg.validity_threshold) == (
+        preset.particles, preset.mean_only, preset.deterministic, preset.validity_threshold)
+
+
+def test_plan_cli(tmp_path, capsys):
+    from beliefjax import plan as plan_cli
+
+    out = tmp_path / "plan.json"
+    assert plan_cli.main(["env=point2d", "planner=standard", "planner.time_limit=2", "rollouts=20",
+                          f"out={out}", "progress=false"]) == 0
+    doc = __import__("json").loads(out.read_text())
+    assert doc["plan"]["solved"] and doc["rollout"]["num_rollouts"] == 20
+    assert plan_cli.main(["planner.kappa=0"]) == 2
+    assert "kappa" in capsys.readouterr().err
