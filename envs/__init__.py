@@ -1,10 +1,12 @@
 """Systems shipped with beliefjax. Importing this package registers them with ``beliefjax.make``."""
 
 from beliefjax.env import register
+from envs.acrobot import make_acrobot
 from envs.point2d import make_point2d, make_point2d_authors
 
 register("point2d", make_point2d)
 register("point2d_authors", make_point2d_authors)
+register("acrobot", make_acrobot)
 
 
 def _make_hand(**overrides):

@@ -1,0 +1,332 @@
+"""The noisy two-link acrobot of Sec. 6.1.1 (Table 1).
+
+A passive-active (Spong) acrobot: the first joint hangs from a fixed pivot and is unactuated, a
+torque acts on the second joint only. State ``x = (theta1, theta2, dtheta1, dtheta2)``; ``theta1 = 0``
+hangs straight down, the upright balance point is ``theta1 = pi, theta2 = 0``. ``theta1`` is kept
+unwrapped (no jump by 2 pi along a swing); ``theta2`` never needs wrapping in a valid state, since
+crossing ``+-pi`` means passing through the self-collision band.
+
+Control noise as in the paper: a torque whose magnitude is within ``noise_threshold`` (50%) of the
+limit ``tau_max`` is applied exactly; above it, ``N(0, noise_std^2)`` is added, one draw held for the
+whole action. docs/acrobot.md gives the equations, the validity rules and the goal.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import statistics
+from collections.abc import Sequence
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from beliefjax.env import ActionSpace, Env, Goal, Obstacles, as_array, dataclass_from_overrides
+
+
+@dataclasses.dataclass(frozen=True)
+class AcrobotConfig:
+    # Physical constants of the "book" acrobot (Sutton & Barto 1998, Sec. 11.3; Spong 1995).
+    m1: float = 1.0            # link masses, kg
+    m2: float = 1.0
+    l1: float = 1.0            # link lengths, m
+    l2: float = 1.0
+    lc1: float = 0.5           # joint-to-centre-of-mass distances, m
+    lc2: float = 0.5
+    i1: float = 1.0            # link moments of inertia about their centres of mass, kg m^2
+    i2: float = 1.0
+    g: float = 9.8             # m / s^2
+    b1: float = 0.0            # viscous joint damping, N m s / rad
+    b2: float = 0.0
+    # Integration: RK4 with step dt, ``substeps`` steps per action (action duration dt * substeps).
+    dt: float = 0.05
+    substeps: int = 4
+    # Actions and their noise.
+    tau_max: float = 1.0                # torque limit on joint 2, N m (the book's +-1)
+    noise_threshold: float = 0.5        # |u| <= noise_threshold * tau_max is noiseless (the paper's 50%)
+    noise_std: float = 0.2              # std of the torque noise above the threshold, N m
+    quadrature_points: int = 8          # equal-probability noise points in success_probability
+    # Validity.
+    max_vel1: float = 4 * math.pi       # rad / s (the book's bounds); exceeding one fails the step
+    max_vel2: float = 9 * math.pi
+    self_collision_margin: float = 0.2  # |wrapped theta2| > pi - margin is a self collision, rad
+    link_points: int = 5                # points per link tested against the obstacles (ends included)
+    # Axis-aligned boxes (x_low, y_low, x_high, y_high) in the plane of the links, m; pivot at the
+    # origin, y up. The paper gives no layout; these two flank the swing (docs/acrobot.md).
+    obstacles: tuple[tuple[float, float, float, float], ...] = (
+        (1.5, -0.25, 2.5, 0.25),
+        (-2.5, 0.6, -1.4, 1.2),
+    )
+    # Start, data collection and goal.
+    init_std: float = 0.05              # std of every state coordinate around hanging down at rest
+    sample_theta1_range: tuple[float, float] = (-4.0, 4.0)  # sample_state's theta1 range, rad
+    # sample_state's velocities: uniform within this fraction of the bounds (at the full bounds most
+    # random-torque episodes fail within two steps; at 0.25 they last about seven).
+    sample_velocity_scale: float = 0.25
+    goal_radius: float = 0.5            # ball around (pi, 0, 0, 0) in state coordinates
+
+    def __post_init__(self):
+        def need(cond: bool, field: str, rule: str):
+            if not cond:
+                raise ValueError(f"acrobot: {field} = {getattr(self, field)!r} {rule}")
+
+        for f in ("m1", "m2", "l1", "l2", "dt", "tau_max", "max_vel1", "max_vel2", "goal_radius"):
+            v = getattr(self, f)
+            need(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0, f,
+                 "must be a positive finite number")
+        for f in ("lc1", "lc2", "i1", "i2", "g", "b1", "b2", "noise_std", "init_std"):
+            v = getattr(self, f)
+            need(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0, f,
+                 "must be a non-negative finite number")
+        need(self.lc1 <= self.l1, "lc1", f"must not exceed l1 = {self.l1}")
+        need(self.lc2 <= self.l2, "lc2", f"must not exceed l2 = {self.l2}")
+        need(0.0 <= self.noise_threshold <= 1.0, "noise_threshold", "must lie in [0, 1]")
+        need(0.0 <= self.self_collision_margin < math.pi, "self_collision_margin", "must lie in [0, pi)")
+        for f, lo in (("substeps", 1), ("quadrature_points", 1), ("link_points", 2)):
+            v = getattr(self, f)
+            need(isinstance(v, int) and not isinstance(v, bool) and v >= lo, f, f"must be an integer >= {lo}")
+        for i, b in enumerate(self.obstacles):
+            if len(b) != 4 or not (b[0] < b[2] and b[1] < b[3]):
+                raise ValueError(f"acrobot: obstacles[{i}] = {b!r} must be (x_low, y_low, x_high, y_high) "
+                                 "with x_low < x_high and y_low < y_high")
+        lo, hi = self.sample_theta1_range
+        need(lo < hi, "sample_theta1_range", "must be (low, high) with low < high")
+        need(0.0 <= self.sample_velocity_scale <= 1.0, "sample_velocity_scale", "must lie in [0, 1]")
+
+
+@struct.dataclass
+class AcrobotParams:
+    m1: jax.Array
+    m2: jax.Array
+    l1: jax.Array
+    l2: jax.Array
+    lc1: jax.Array
+    lc2: jax.Array
+    i1: jax.Array
+    i2: jax.Array
+    g: jax.Array
+    b1: jax.Array
+    b2: jax.Array
+    dt: jax.Array
+    tau_max: jax.Array
+    noise_threshold: jax.Array
+    noise_std: jax.Array
+    max_vel: jax.Array                 # (2,)
+    self_collision_margin: jax.Array
+    init_std: jax.Array
+    sample_theta1_range: jax.Array     # (2,)
+    sample_velocity_scale: jax.Array
+    quad_nodes: jax.Array              # (Q,) standard-normal quantiles at (i + 1/2) / Q
+    quad_weights: jax.Array            # (Q,) 1 / Q each
+    goal: Goal
+    task_obstacles: Obstacles          # boxes in the (x, y) plane of the links
+
+
+def _wrap(a: jax.Array) -> jax.Array:
+    """Angle in [-pi, pi)."""
+    return jnp.mod(a + jnp.pi, 2 * jnp.pi) - jnp.pi
+
+
+def dsdt(p: AcrobotParams, s: jax.Array, tau: jax.Array) -> jax.Array:
+    """Time derivative of s = (theta1, theta2, dtheta1, dtheta2) under torque tau on joint 2.
+
+    The acrobot equations of Sutton & Barto (1998, Sec. 11.3, after Spong 1995), as in the "book"
+    variant of the well-known acrobot benchmark, with joint damping added as generalised forces
+    ``(-b1 dtheta1, tau - b2 dtheta2)``.
+    """
+    th1, th2, dth1, dth2 = s[0], s[1], s[2], s[3]
+    m1, m2, l1, lc1, lc2, i1, i2, g = p.m1, p.m2, p.l1, p.lc1, p.lc2, p.i1, p.i2, p.g
+    d1 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * jnp.cos(th2)) + i1 + i2
+    d2 = m2 * (lc2**2 + l1 * lc2 * jnp.cos(th2)) + i2
+    phi2 = m2 * lc2 * g * jnp.cos(th1 + th2 - jnp.pi / 2)
+    phi1 = (-m2 * l1 * lc2 * dth2**2 * jnp.sin(th2) - 2 * m2 * l1 * lc2 * dth2 * dth1 * jnp.sin(th2)
+            + (m1 * lc1 + m2 * l1) * g * jnp.cos(th1 - jnp.pi / 2) + phi2)
+    tau1 = -p.b1 * dth1
+    tau2 = tau - p.b2 * dth2
+    ddth2 = ((tau2 - d2 / d1 * tau1 + d2 / d1 * phi1 - m2 * l1 * lc2 * dth1**2 * jnp.sin(th2) - phi2)
+             / (m2 * lc2**2 + i2 - d2**2 / d1))
+    ddth1 = (tau1 - d2 * ddth2 - phi1) / d1
+    return jnp.stack([dth1, dth2, ddth1, ddth2])
+
+
+def rk4_step(p: AcrobotParams, s: jax.Array, tau: jax.Array) -> jax.Array:
+    """One classical Runge-Kutta step of length ``p.dt`` with tau held."""
+    h = p.dt
+    k1 = dsdt(p, s, tau)
+    k2 = dsdt(p, s + 0.5 * h * k1, tau)
+    k3 = dsdt(p, s + 0.5 * h * k2, tau)
+    k4 = dsdt(p, s + h * k3, tau)
+    return s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+@dataclasses.dataclass(frozen=True)
+class Acrobot(Env):
+    config: AcrobotConfig = AcrobotConfig()
+    name: str = "acrobot"
+
+    @property
+    def state_dim(self) -> int:
+        return 4
+
+    @property
+    def goal_dim(self) -> int:
+        return 4
+
+    def default_params(self) -> AcrobotParams:
+        c = self.config
+        q = c.quadrature_points
+        z = np.array([statistics.NormalDist().inv_cdf((i + 0.5) / q) for i in range(q)])
+        w = np.full(q, 1.0 / q)
+        boxes = np.asarray(c.obstacles, np.float32).reshape(-1, 4)
+        no_balls = jnp.zeros((0, 2), jnp.float32)
+        return AcrobotParams(
+            m1=as_array(c.m1), m2=as_array(c.m2), l1=as_array(c.l1), l2=as_array(c.l2),
+            lc1=as_array(c.lc1), lc2=as_array(c.lc2), i1=as_array(c.i1), i2=as_array(c.i2),
+            g=as_array(c.g), b1=as_array(c.b1), b2=as_array(c.b2), dt=as_array(c.dt),
+            tau_max=as_array(c.tau_max), noise_threshold=as_array(c.noise_threshold),
+            noise_std=as_array(c.noise_std), max_vel=as_array([c.max_vel1, c.max_vel2]),
+            self_collision_margin=as_array(c.self_collision_margin), init_std=as_array(c.init_std),
+            sample_theta1_range=as_array(c.sample_theta1_range),
+            sample_velocity_scale=as_array(c.sample_velocity_scale),
+            quad_nodes=as_array(z), quad_weights=as_array(w),
+            goal=Goal(as_array([np.pi, 0.0, 0.0, 0.0]), as_array(c.goal_radius)),
+            task_obstacles=Obstacles(jnp.asarray(boxes[:, :2]), jnp.asarray(boxes[:, 2:]), no_balls,
+                                     jnp.zeros((0,), jnp.float32)),
+        )
+
+    def action_space(self, params: AcrobotParams) -> ActionSpace:
+        t = jnp.reshape(params.tau_max, (1,))
+        return ActionSpace(-t, t, None)
+
+    def goal(self, params: AcrobotParams) -> Goal:
+        return params.goal
+
+    def obstacles(self, params: AcrobotParams) -> Obstacles:
+        # The base class expresses obstacles in goal (state) coordinates; the acrobot's live in the
+        # plane of the links instead (``task_obstacles``) and enter through ``is_valid``.
+        return Obstacles.none(self.goal_dim)
+
+    def task_obstacles(self, params: AcrobotParams) -> Obstacles:
+        return params.task_obstacles
+
+    # -- geometry ------------------------------------------------------------------------------
+    def joint_positions(self, params: AcrobotParams, x: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """Elbow and tip (2,) each, in the plane (pivot at the origin, y up, theta1 = 0 hangs down)."""
+        th1, th12 = x[0], x[0] + x[1]
+        elbow = params.l1 * jnp.stack([jnp.sin(th1), -jnp.cos(th1)])
+        tip = elbow + params.l2 * jnp.stack([jnp.sin(th12), -jnp.cos(th12)])
+        return elbow, tip
+
+    def link_points(self, params: AcrobotParams, x: jax.Array) -> jax.Array:
+        """(2 * link_points, 2) points spread evenly along both links, their ends included."""
+        elbow, tip = self.joint_positions(params, x)
+        f = jnp.linspace(0.0, 1.0, self.config.link_points)[:, None]
+        return jnp.concatenate([f * elbow, elbow + f * (tip - elbow)], axis=0)
+
+    def in_collision(self, params: AcrobotParams, x: jax.Array) -> jax.Array:
+        """Any link point inside a task-space obstacle."""
+        return jnp.any(jax.vmap(params.task_obstacles.contains)(self.link_points(params, x)))
+
+    def self_collision(self, params: AcrobotParams, x: jax.Array) -> jax.Array:
+        return jnp.abs(_wrap(x[1])) > jnp.pi - params.self_collision_margin
+
+    def is_valid(self, params: AcrobotParams, x: jax.Array) -> jax.Array:
+        """No obstacle contact, no self collision, both velocities within their bounds."""
+        vel_ok = jnp.all(jnp.abs(x[2:4]) <= params.max_vel)
+        return vel_ok & ~self.self_collision(params, x) & ~self.in_collision(params, x)
+
+    # -- goal ----------------------------------------------------------------------------------
+    def goal_distance(self, params: AcrobotParams, x: jax.Array) -> jax.Array:
+        """Angle-aware distance to the goal: angle differences wrapped to [-pi, pi)."""
+        d = x - params.goal.center
+        d = jnp.concatenate([_wrap(d[:2]), d[2:]])
+        return jnp.linalg.norm(d)
+
+    def in_goal(self, params: AcrobotParams, x: jax.Array) -> jax.Array:
+        """Upright within ``goal_radius`` whichever way it swung up (theta1 = pi + 2 pi k)."""
+        return self.goal_distance(params, x) <= params.goal.radius
+
+    # -- dynamics ------------------------------------------------------------------------------
+    def init_state(self, params: AcrobotParams, *, key: jax.Array) -> jax.Array:
+        return params.init_std * jax.random.normal(key, (4,))
+
+    def sample_state(self, params: AcrobotParams, *, key: jax.Array) -> jax.Array:
+        """Uniform over theta1 in ``sample_theta1_range``, the collision-free theta2 band and
+        ``sample_velocity_scale`` times the velocity bounds."""
+        k1, k2, k3 = jax.random.split(key, 3)
+        lo, hi = params.sample_theta1_range[0], params.sample_theta1_range[1]
+        th1 = jax.random.uniform(k1, (), minval=lo, maxval=hi)
+        lim2 = jnp.pi - params.self_collision_margin
+        th2 = jax.random.uniform(k2, (), minval=-lim2, maxval=lim2)
+        vmax = params.sample_velocity_scale * params.max_vel
+        vel = jax.random.uniform(k3, (2,), minval=-vmax, maxval=vmax)
+        return jnp.concatenate([jnp.stack([th1, th2]), vel])
+
+    def applied_torque(self, params: AcrobotParams, u: jax.Array, *, key: jax.Array) -> jax.Array:
+        """The torque executed for action u (1,): clipped to the limit, noisy above the threshold."""
+        tau = jnp.clip(u[0], -params.tau_max, params.tau_max)
+        noisy = jnp.abs(tau) > params.noise_threshold * params.tau_max
+        # where(), not a product: a noiseless torque must come out bit-identical for every key.
+        return jnp.where(noisy, tau + params.noise_std * jax.random.normal(key, ()), tau)
+
+    def integrate(self, params: AcrobotParams, s: jax.Array, tau: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """``substeps`` RK4 steps under torque tau; validity is tested after each one. Returns
+        ``(s_next, failed)``; after a failure the state stays at the first invalid substep."""
+
+        def body(carry, _):
+            s, failed = carry
+            s_new = rk4_step(params, s, tau)
+            s = jnp.where(failed, s, s_new)
+            return (s, failed | ~self.is_valid(params, s)), None
+
+        (s, failed), _ = jax.lax.scan(body, (s, jnp.zeros((), bool)), None, length=self.config.substeps)
+        return s, failed
+
+    def step(self, params: AcrobotParams, s: jax.Array, u: jax.Array, *, key: jax.Array):
+        return self.integrate(params, s, self.applied_torque(params, u, key=key))
+
+    def success_probability(self, params: AcrobotParams, x: jax.Array, u: jax.Array) -> jax.Array:
+        """P(the step from x under u stays valid), the analytic p_s.
+
+        The geometry is deterministic given the executed torque, so this is an expectation over the
+        torque noise only: exactly 1 or 0 for a noiseless torque. For a noisy one it is the mean of
+        the step's validity at Q = ``quadrature_points`` torques ``u + noise_std * z_i``, z_i the
+        standard-normal quantiles at (i + 1/2) / Q: a midpoint rule in probability space. The
+        integrand is an indicator, for which Gauss-Hermite nodes (built for smooth integrands) carry
+        weights up to 0.46; this rule errs by at most 1 / (2Q) for each point where validity flips
+        along the noise axis. Each point costs one simulated step.
+        """
+        tau = jnp.clip(u[0], -params.tau_max, params.tau_max)
+        noisy = jnp.abs(tau) > params.noise_threshold * params.tau_max
+        taus = jnp.where(noisy, tau + params.noise_std * params.quad_nodes, tau)
+        ok = (~jax.vmap(lambda t: self.integrate(params, x, t)[1])(taus)).astype(params.quad_weights.dtype)
+        # A noiseless torque gives every node the same torque: return that indicator exactly (the
+        # float32 weights need not sum to exactly 1).
+        return jnp.where(noisy, jnp.clip(jnp.sum(params.quad_weights * ok), 0.0, 1.0), ok[0])
+
+
+def _config_from(base: AcrobotConfig, overrides: dict[str, Any]) -> AcrobotConfig:
+    kw = dict(overrides)
+    kw.pop("name", None)
+    if "obstacles" in kw:
+        obs = kw["obstacles"] or ()
+        if not isinstance(obs, Sequence):
+            raise ValueError(f"acrobot: obstacles = {obs!r} must be a list of (x_low, y_low, x_high, y_high)")
+        try:
+            kw["obstacles"] = tuple(tuple(float(v) for v in b) for b in obs)
+        except (TypeError, ValueError):
+            raise ValueError(f"acrobot: obstacles = {obs!r} must be a list of (x_low, y_low, x_high, y_high)") from None
+    if "sample_theta1_range" in kw:
+        r = tuple(float(v) for v in kw["sample_theta1_range"])
+        if len(r) != 2:
+            raise ValueError(f"acrobot: sample_theta1_range = {r!r} must be (low, high)")
+        kw["sample_theta1_range"] = r
+    return dataclass_from_overrides(AcrobotConfig, base, kw, "acrobot config")
+
+
+def make_acrobot(**overrides: Any) -> Acrobot:
+    """The noisy acrobot of Sec. 6.1.1; any ``AcrobotConfig`` field can be overridden."""
+    return Acrobot(_config_from(AcrobotConfig(), overrides), name="acrobot")
