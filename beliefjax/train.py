@@ -89,8 +89,9 @@ def evaluate(model, params, held: TransitionBatch, *, env=None, max_rows: int = 
         rep = dict(heldout=classifier_report(h.failed, p_fail))
         if env is not None and hasattr(env, "success_probability"):
             p = env.default_params()
-            g = jax.jit(jax.vmap(lambda x, u: _true_fail(env, p, x, u)))
-            rep["reference_env_model"] = classifier_report(h.failed, np.asarray(g(jnp.asarray(h.x), jnp.asarray(h.u))))
+            g = jax.jit(jax.vmap(lambda i, x, u: _true_fail(env, p, i, x, u)))
+            p_true = np.asarray(g(jnp.arange(len(h.x)), jnp.asarray(h.x), jnp.asarray(h.u)))
+            rep["reference_env_model"] = classifier_report(h.failed, p_true)
         rep["eval_s"] = round(time.monotonic() - t0, 3)
         rep["_plot"] = dict(failed=h.failed, p_fail=p_fail)
         return rep
@@ -98,10 +99,7 @@ def evaluate(model, params, held: TransitionBatch, *, env=None, max_rows: int = 
     rep = dict(heldout=gaussian_report(h.x_next, mean, var))
     plot: dict[str, Any] = dict(y=h.x_next, mean=mean, var=var, x=h.x)
     if env is not None:
-        from beliefjax.models.analytic import EnvTransitionModel
-
-        ref = EnvTransitionModel(env, num_moment_samples=256)
-        rmean, rvar = predict_rows(ref, env.default_params(), h.x, h.u, chunk=1024)
+        rmean, rvar = env_moments(env, h.x, h.u)
         # Zero-noise regions give a sample variance of rounding size only.
         scale = np.std(h.x_next - h.x, axis=0) + 1e-30
         stochastic = np.all(np.sqrt(rvar) > 1e-4 * scale, axis=1)
@@ -116,8 +114,28 @@ def evaluate(model, params, held: TransitionBatch, *, env=None, max_rows: int = 
     return rep
 
 
-def _true_fail(env, p, x, u, samples: int = 256):
-    keys = jax.random.split(jax.random.key(0), samples)
+def env_moments(env, x: np.ndarray, u: np.ndarray, samples: int = 2048, chunk: int = 1024):
+    """Monte Carlo mean and variance of the true next state for every row (x_i, u_i), (N, n) each.
+
+    Every row draws its own samples (independent keys), so that the sampling error of these moments
+    does not shift the reference's coverage the same way for all rows.
+    """
+    p = env.default_params()
+
+    def one(i, xi, ui):
+        keys = jax.random.split(jax.random.fold_in(jax.random.key(12345), i), samples)
+        xs = jax.vmap(lambda k: env.observe(p, env.step(p, xi, ui, key=k)[0]))(keys)
+        return jnp.mean(xs, 0), jnp.var(xs, 0)
+
+    f = jax.jit(jax.vmap(one))
+    out = [f(jnp.arange(i, i + len(x[i:i + chunk])), jnp.asarray(x[i:i + chunk]), jnp.asarray(u[i:i + chunk]))
+           for i in range(0, len(x), chunk)]
+    return np.concatenate([np.asarray(o[0]) for o in out]), np.concatenate([np.asarray(o[1]) for o in out])
+
+
+def _true_fail(env, p, i, x, u, samples: int = 1024):
+    """Monte Carlo probability that the true system fails on (x, u) (own keys per row)."""
+    keys = jax.random.split(jax.random.fold_in(jax.random.key(54321), i), samples)
     return jnp.mean(jax.vmap(lambda k: env.step(p, x, u, key=k)[1].astype(jnp.float32))(keys))
 
 

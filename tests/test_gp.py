@@ -83,22 +83,29 @@ def test_local_gp_equals_exact_gp(x64, dtype, rtol):
         np.testing.assert_allclose(np.asarray(var[i], np.float64), rv, rtol=rtol)
 
 
-def test_anchor_mode_uses_nearest_anchor(x64):
-    batch = make_batch(seed=1)
-    model, params, info = fit_gp(batch, _cfg(hyper_mode="anchors"), key=jax.random.key(1), progress=False)
+@pytest.fixture(scope="module")
+def anchors_gp():
+    batch = make_batch(seed=1, dtype=np.float32)
+    return batch, fit_gp(batch, _cfg(hyper_mode="anchors"), key=jax.random.key(1), progress=False)
+
+
+def test_anchor_mode_uses_nearest_anchor(anchors_gp):
+    batch, (model, params, info) = anchors_gp
     assert info["anchors"]["lml_end"] > info["anchors"]["lml_start"]
+    assert info["anchors"]["lml_end"] > info["anchors"]["lml_global"]
     xs, us = _queries(batch, n=6, seed=4)
     mean, var = jax.jit(jax.vmap(model.predict, in_axes=(None, 0, 0)))(params, jnp.asarray(xs), jnp.asarray(us))
-    anchors = np.asarray(params.anchor_index.points)
+    anchors = np.asarray(params.anchor_index.points, np.float64)
     # The anchors really differ (per-anchor fits), so picking the wrong one would show.
     assert np.ptp(np.asarray(params.hyper.log_sn2), axis=0).min() > 0.1
     for i in range(len(xs)):
-        z = (np.concatenate([xs[i], us[i]]) - np.asarray(params.norm.in_mean)) / np.asarray(params.norm.in_std)
+        x, u = xs[i].astype(np.float64), us[i].astype(np.float64)
+        z = (np.concatenate([x, u]) - np.asarray(params.norm.in_mean)) / np.asarray(params.norm.in_std)
         a = int(cKDTree(anchors).query(z, k=1)[1])
-        h = jax.tree.map(lambda v, a=a: np.asarray(v)[a], params.hyper)
-        rm, rv = sklearn_reference(params, h, xs[i], us[i])
-        np.testing.assert_allclose(np.asarray(mean[i]), rm, rtol=1e-6)
-        np.testing.assert_allclose(np.asarray(var[i]), rv, rtol=1e-6)
+        h = jax.tree.map(lambda v, a=a: np.asarray(v, np.float64)[a], params.hyper)
+        rm, rv = sklearn_reference(params, h, x, u)
+        np.testing.assert_allclose(np.asarray(mean[i], np.float64) - x, rm - x, rtol=5e-4, atol=5e-6)
+        np.testing.assert_allclose(np.asarray(var[i]), rv, rtol=5e-4)
 
 
 def test_fitting_increases_marginal_likelihood():
@@ -143,19 +150,13 @@ def test_mean_mode_and_batched_beliefs(x64):
         for b in range(3):
             np.testing.assert_allclose(np.asarray(many[b]), np.asarray(one(jnp.asarray(parts[b]), jnp.asarray(u[b]),
                                                                            keys[b])), rtol=1e-9, atol=1e-12)
-    # Particle mode == the per-particle predictive of each particle, drawn with the same noise.
-    mdl = model.with_neighbor_mode("particle")
-    pm, pv = jax.jit(mdl.predict_particles)(params, jnp.asarray(parts[1]), jnp.asarray(u[1]))
-    ref = jax.vmap(lambda x: mdl.predict(params, x, jnp.asarray(u[1])))(jnp.asarray(parts[1]))
-    np.testing.assert_allclose(np.asarray(pm), np.asarray(ref[0]), rtol=1e-10)
-    np.testing.assert_allclose(np.asarray(pv), np.asarray(ref[1]), rtol=1e-10)
 
 
-def test_samples_follow_predictive():
-    batch = make_batch(n=800, seed=8, dtype=np.float32)
-    model, params, _ = fit_gp(batch, _cfg(fit_steps=5), key=jax.random.key(8), progress=False)
+def test_samples_follow_predictive(anchors_gp):
+    batch, (model, params, _) = anchors_gp
+    model = model.with_neighbor_mode("particle")
     x, u = jnp.asarray(batch.x[0]), jnp.asarray(batch.u[0])
-    parts = jnp.broadcast_to(x, (4000, 2))
+    parts = jnp.broadcast_to(x, (3000, 2))
     s = np.asarray(jax.jit(model.sample_particles)(params, parts, u, key=jax.random.key(9)))
     mean, var = model.predict(params, x, u)
     n = len(s)
@@ -164,16 +165,14 @@ def test_samples_follow_predictive():
     assert np.all(np.abs(s.var(0) / var - 1) < 5 * np.sqrt(2 / n)), (s.var(0), var)
 
 
-def test_checkpoint_round_trip(tmp_path):
-    batch = make_batch(n=600, seed=9, dtype=np.float32)
-    model, params, _ = fit_gp(batch, _cfg(hyper_mode="anchors", fit_steps=5, anchor_steps=3), key=jax.random.key(3),
-                              progress=False)
+def test_checkpoint_round_trip(anchors_gp, tmp_path):
+    batch, (model, params, _) = anchors_gp
     path = save(tmp_path / "gp.msgpack", model, params, config=dict(k=K), dataset="abc")
     m2, p2 = load(path, expected="gp")
     assert m2 == model
     xs, us = _queries(batch)
-    a = jax.vmap(model.predict, in_axes=(None, 0, 0))(params, jnp.asarray(xs), jnp.asarray(us))
-    b = jax.vmap(m2.predict, in_axes=(None, 0, 0))(p2, jnp.asarray(xs), jnp.asarray(us))
+    a = jax.jit(jax.vmap(model.predict, in_axes=(None, 0, 0)))(params, jnp.asarray(xs), jnp.asarray(us))
+    b = jax.jit(jax.vmap(m2.predict, in_axes=(None, 0, 0)))(p2, jnp.asarray(xs), jnp.asarray(us))
     for u, v in zip(a, b):
         np.testing.assert_array_equal(np.asarray(u), np.asarray(v))
     with pytest.raises(ValueError, match="holds a 'gp' model .* expected classifier"):

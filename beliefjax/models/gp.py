@@ -33,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 from flax import struct
+from jax.scipy.linalg import cho_solve, solve_triangular
 
 from beliefjax.models.base import TransitionModel
 from beliefjax.models.common import ModelInputError, Normalizer, check_batch, row_map
@@ -143,9 +144,16 @@ class GPParams:
 # The GP algebra for one output dimension (eqs. (1)-(2)).
 # --------------------------------------------------------------------------------------------------
 def se_kernel(log_ls: jax.Array, log_sf2: jax.Array, a: jax.Array, b: jax.Array) -> jax.Array:
-    """ARD squared-exponential kernel matrix (P, Q) between a (P, d) and b (Q, d)."""
-    diff = (a[:, None, :] - b[None, :, :]) * jnp.exp(-log_ls)
-    return jnp.exp(log_sf2 - 0.5 * jnp.sum(diff * diff, axis=-1))
+    """ARD squared-exponential kernel matrix (P, Q) between a (P, d) and b (Q, d).
+
+    Squared distances by |a|^2 + |b|^2 - 2 a.b (a matrix product), with both sides first centred on
+    b's mean so that the cancellation error stays at the scale of a neighbourhood, not of the data.
+    """
+    c = jnp.mean(b, axis=0)
+    inv_ls = jnp.exp(-log_ls)
+    A, B = (a - c) * inv_ls, (b - c) * inv_ls
+    d2 = jnp.sum(A * A, axis=-1)[:, None] + jnp.sum(B * B, axis=-1)[None, :] - 2.0 * (A @ B.T)
+    return jnp.exp(log_sf2 - 0.5 * jnp.maximum(d2, 0.0))
 
 
 def tri_inv(L: jax.Array) -> jax.Array:
@@ -291,9 +299,12 @@ class LocalGP(TransitionModel):
         h = self.hyper_at(params, z)
 
         def one(ls, sf, sn, y):
-            Li, beta = solve(factor(ls, sf, sn, X, self.jitter), y)
-            mean, var = posterior(ls, sf, sn, X, Li, beta, z[None])
-            return mean[0], var[0]
+            # One query: vector triangular solves (cheap) rather than the factor's inverse.
+            L = factor(ls, sf, sn, X, self.jitter)
+            ks = se_kernel(ls, sf, z[None], X)[0]
+            v = solve_triangular(L, ks, lower=True)
+            mean = ks @ cho_solve((L, True), y)
+            return mean, jnp.maximum(jnp.exp(sf) - v @ v, 0.0) + jnp.exp(sn)
 
         return jax.vmap(one)(h.log_ls, h.log_sf2, h.log_sn2, Y.T)
 
@@ -472,7 +483,8 @@ def fit_gp(batch: TransitionBatch, cfg: GPConfig | dict | None = None, *, key: j
         a_rows = rng_a.choice(n_rows, size=min(cfg.num_anchors, n_rows), replace=False)
         a_spec, a_index = build_index(z[a_rows], 1, kind=cfg.search, cell_quantile=0.99)
         a_z = np.asarray(a_index.points)
-        hs, before, after = [], [], []
+        hs, before, after, at_global = [], [], [], []
+        global_lml = jax.jit(lambda X, Y: jax.vmap(lambda x, y: neighborhood_lml(hg, x, y, cfg.jitter))(X, Y))
         from tqdm.auto import tqdm
 
         bar = tqdm(total=len(a_z), desc="gp anchors", unit="anchor", disable=not progress, dynamic_ncols=True)
@@ -484,6 +496,7 @@ def fit_gp(batch: TransitionBatch, cfg: GPConfig | dict | None = None, *, key: j
                                           prior_std=cfg.anchor_prior_std)
             hs.append(h)
             before.append(np.asarray(l0))
+            at_global.append(np.asarray(global_lml(Xa, Ya)))
             after.append(np.asarray(l1))
             bar.update(len(Xa))
             bar.set_postfix(lml=f"{np.mean(np.concatenate(after)):.3f}")
@@ -493,6 +506,7 @@ def fit_gp(batch: TransitionBatch, cfg: GPConfig | dict | None = None, *, key: j
         model = dataclasses.replace(model, hyper_mode="anchors", anchor_spec=a_spec)
         before, after = np.concatenate(before), np.concatenate(after)
         info["anchors"] = dict(anchors=len(a_z), steps=cfg.anchor_steps, lml_start=float(before.mean()),
+                               lml_global=float(np.concatenate(at_global).mean()),
                                lml_end=float(after.mean()), fit_s=round(time.monotonic() - t2, 3),
                                noise_var_quantiles=np.quantile(np.exp(np.asarray(h_all.log_sn2)), [0.05, 0.5, 0.95],
                                                                axis=0).tolist())

@@ -1,0 +1,116 @@
+"""MC-dropout and ensemble BNNs: sample spread vs predict's variance, member assignment, batching, checkpoints."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from beliefjax.models import ModelInputError, fit_bnn, fit_ensemble, load, save
+from beliefjax.types import TransitionBatch
+
+
+def make_batch(n=4000, seed=0):
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+    u = rng.choice([-1.0, 0.0, 1.0], size=(n, 2)).astype(np.float32)
+    noise = np.where(x[:, :1] > 0, 0.05, 0.01)
+    x_next = (x + 0.1 * u + 0.05 * np.sin(3 * x[:, ::-1]) + noise * rng.normal(size=(n, 2))).astype(np.float32)
+    return TransitionBatch(x=x, u=u, x_next=x_next, failed=np.zeros(n, bool), episode=np.arange(n) // 20,
+                           step=(np.arange(n) % 20).astype(np.int32))
+
+
+TRAIN = dict(max_epochs=3, steps_per_epoch=150, batch_size=128, learning_rate=3e-3, patience=3)
+
+
+@pytest.fixture(scope="module")
+def dropout_model():
+    return fit_bnn(make_batch(), dict(hidden=[32, 32], dropout=0.2, num_moment_samples=4000, train=TRAIN),
+                   key=jax.random.key(0), progress=False)
+
+
+@pytest.fixture(scope="module")
+def ensemble_model():
+    return fit_ensemble(make_batch(seed=1), dict(hidden=[32, 32], members=4, train=TRAIN), key=jax.random.key(1),
+                        progress=False)
+
+
+def test_training_improves_heldout_loss(dropout_model, ensemble_model):
+    for _, _, info in (dropout_model, ensemble_model):
+        h = info["history"]
+        assert h["best_val_loss"] < h["val_loss_init"] - 0.5, h
+
+
+def test_dropout_sample_spread_matches_predict(dropout_model):
+    model, params, _ = dropout_model
+    x, u = jnp.asarray([0.3, -0.2]), jnp.asarray([1.0, 0.0])
+    n = 8000
+    s = np.asarray(jax.jit(model.sample_particles)(params, jnp.broadcast_to(x, (n, 2)), u, key=jax.random.key(2)))
+    mean, var = (np.asarray(a) for a in jax.jit(model.predict)(params, x, u))
+    # Fresh masks per particle: the spread includes the dropout (epistemic) part, not only the noise head.
+    _, lv0 = model.head(params.net, params.norm.inputs(x, u), None)
+    assert np.all(var > 1.05 * np.exp(np.asarray(lv0)) * np.asarray(params.norm.out_std) ** 2)
+    assert np.all(np.abs(s.mean(0) - mean) < 5 * np.sqrt(var / n))
+    assert np.all(np.abs(s.var(0) / var - 1) < 6 * np.sqrt(2 / n) + 0.03)  # + predict's own MC error
+
+
+def test_ensemble_sample_spread_and_members(ensemble_model):
+    model, params, _ = ensemble_model
+    e = model.members
+    x, u = jnp.asarray([-0.4, 0.5]), jnp.asarray([0.0, -1.0])
+    n = 4000 * e + 3  # not a multiple of E
+    s = np.asarray(jax.jit(model.sample_particles)(params, jnp.broadcast_to(x, (n, 2)), u, key=jax.random.key(3)))
+    mean, var = (np.asarray(a) for a in model.predict(params, x, u))
+    assert np.all(np.abs(s.var(0) / var - 1) < 6 * np.sqrt(2 / n))
+    assert np.all(np.abs(s.mean(0) - mean) < 5 * np.sqrt(var / n))
+    # Particle i follows member i mod E.
+    mu, lv = model.member_heads(params, params.norm.inputs(x, u))
+    mu_next, var_next = params.norm.next_state(x, mu, jnp.exp(lv))
+    mu_next, var_next = np.asarray(mu_next), np.asarray(var_next)
+    assert np.ptp(mu_next, axis=0).max() > 10 * np.sqrt(var_next.max() / (n // e))  # members differ visibly
+    for j in range(e):
+        grp = s[np.arange(n) % e == j]
+        assert np.all(np.abs(grp.mean(0) - mu_next[j]) < 5 * np.sqrt(var_next[j] / len(grp)))
+        assert np.all(np.abs(grp.var(0) / var_next[j] - 1) < 6 * np.sqrt(2 / len(grp)))
+    # sample_next with particle=i uses the same member as sample_particles.
+    one = jax.jit(lambda k, i: model.sample_next(params, x, u, key=k, particle=i))
+    draws = np.stack([np.asarray(jax.vmap(lambda k, i=i: one(k, i))(jax.random.split(jax.random.key(i), 2000)))
+                      for i in range(e)])
+    for j in range(e):
+        assert np.all(np.abs(draws[j].mean(0) - mu_next[j]) < 5 * np.sqrt(var_next[j] / 2000))
+
+
+@pytest.mark.parametrize("which", ["dropout", "ensemble"])
+def test_batched_beliefs_and_checkpoint(which, dropout_model, ensemble_model, tmp_path):
+    model, params, _ = dropout_model if which == "dropout" else ensemble_model
+    rng = np.random.default_rng(4)
+    parts = jnp.asarray(rng.uniform(-0.5, 0.5, (3, 10, 2)), jnp.float32)
+    u = jnp.asarray([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
+    keys = jax.random.split(jax.random.key(5), 3)
+    many = jax.jit(jax.vmap(lambda p, a, k: model.sample_particles(params, p, a, key=k)))(parts, u, keys)
+    for b in range(3):
+        np.testing.assert_allclose(np.asarray(many[b]), np.asarray(model.sample_particles(params, parts[b], u[b],
+                                                                                          key=keys[b])), rtol=1e-5)
+    path = save(tmp_path / "m.msgpack", model, params)
+    m2, p2 = load(path, expected=model.model_type)
+    assert m2 == model
+    a = jax.jit(jax.vmap(model.predict, in_axes=(None, 0, 0)))(params, parts[0], jnp.broadcast_to(u[0], (10, 2)))
+    b2 = jax.jit(jax.vmap(m2.predict, in_axes=(None, 0, 0)))(p2, parts[0], jnp.broadcast_to(u[0], (10, 2)))
+    for v, w in zip(a, b2):
+        np.testing.assert_array_equal(np.asarray(v), np.asarray(w))
+    np.testing.assert_array_equal(np.asarray(m2.sample_particles(p2, parts[0], u[0], key=keys[0])),
+                                  np.asarray(model.sample_particles(params, parts[0], u[0], key=keys[0])))
+    other = "ensemble" if which == "dropout" else "gp"
+    with pytest.raises(ValueError, match=f"expected {other}"):
+        load(path, expected=other)
+
+
+def test_bnn_bad_input():
+    b = make_batch(n=200)
+    with pytest.raises(ModelInputError, match="field 'x' has shape \\(200, 2, 1\\), expected \\(N, n\\)"):
+        fit_bnn(b.replace(x=b.x[..., None]), key=jax.random.key(0))
+    xn = b.x_next.copy()
+    xn[[1, 2]] = np.nan
+    with pytest.raises(ModelInputError, match="2 of 200 rows have NaN or inf in field 'x_next'"):
+        fit_ensemble(b.replace(x_next=xn), key=jax.random.key(0))
+    with pytest.raises(ModelInputError, match="dropout"):
+        fit_bnn(b, dict(dropout=1.5), key=jax.random.key(0))
