@@ -22,6 +22,7 @@ are freshly initialised with the default architecture (2 x 200; weights do not c
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import sys
@@ -61,7 +62,7 @@ def time_jax(model, params, parts, acts, repeats: int):
     xs, us = jnp.asarray(parts), jnp.asarray(acts)
     keys = jax.random.split(jax.random.key(0), len(parts))
     t0 = time.perf_counter()
-    out = f(params, xs, us, keys).block_until_ready()
+    f = f.lower(params, xs, us, keys).compile()  # compile ahead: no full-size warm-up call needed
     compile_s = time.perf_counter() - t0
     times = []
     for r in range(repeats):
@@ -182,6 +183,7 @@ def baseline_bnn(model, params, parts, acts, limit: int, ensemble: bool):
     members = [_numpy_layers(jax.tree.map(lambda a, e=e: np.asarray(a)[e], params.net)) for e in range(model.members)] \
         if ensemble else [_numpy_layers(params.net)]
     rate = 0.0 if ensemble else model.dropout
+    scale = np.asarray(params.log_var_scale)
     rng = np.random.default_rng(0)
     n, m = min(limit, len(parts)), parts.shape[1]
     t0 = time.perf_counter()
@@ -194,7 +196,7 @@ def baseline_bnn(model, params, parts, acts, limit: int, ensemble: bool):
             out[rows] = numpy_mlp(layers, z[rows], rate, rng)
         mu, raw = out[:, : model.n], out[:, model.n:]
         lv = MAX_LOGVAR - softplus(MAX_LOGVAR - raw)
-        lv = MIN_LOGVAR + softplus(lv - MIN_LOGVAR)
+        lv = MIN_LOGVAR + softplus(lv - MIN_LOGVAR) + scale
         _ = parts[b] + norm["out_mean"] + norm["out_std"] * (mu + np.exp(0.5 * lv) * rng.normal(size=mu.shape))
     return (time.perf_counter() - t0) / (n * m), n * m
 
@@ -210,7 +212,9 @@ def main(argv=None) -> int:
     ap.add_argument("--search", default="grid", choices=("grid", "brute"), help="GP neighbour search")
     ap.add_argument("--hyper-mode", default="anchors", choices=("anchors", "global"))
     ap.add_argument("--anchors", type=int, default=10_000)
-    ap.add_argument("--gp-chunk", type=int, default=2048, help="per-particle GP solves per bounded batch")
+    ap.add_argument("--gp-chunk", type=int, default=2048, help="per-particle GP solves per bounded batch "
+                    "(GPU: try 32768)")
+    ap.add_argument("--query-block", type=int, default=2048, help="kNN queries per bounded batch (GPU: try 65536)")
     ap.add_argument("--data", default=None, help="dataset directory (default: simulate point2d in memory)")
     ap.add_argument("--gp-checkpoint", default=None)
     ap.add_argument("--bnn-checkpoint", default=None)
@@ -266,12 +270,14 @@ def main(argv=None) -> int:
         else:
             t0 = time.perf_counter()
             cfg = dict(k=args.k, hyper_mode=args.hyper_mode, num_anchors=args.anchors, search=args.search,
-                       fit_steps=50, anchor_steps=10, anchor_chunk=1000, chunk=args.gp_chunk)
+                       fit_steps=50, anchor_steps=10, anchor_chunk=1000, chunk=args.gp_chunk,
+                       query_block=args.query_block)
             gp, gp_params, _ = models.fit_gp(batch, cfg, key=jax.random.key(args.seed), progress=False)
             n_train = len(batch.x)
             print(f"GP built on {n_train:,} transitions in {time.perf_counter() - t0:.1f} s "
                   f"(index {gp.index_spec.kind} {gp.index_spec.shape}, hyper {gp.hyper_mode})")
-        gp = gp.__class__(**{**gp.__dict__, "chunk": args.gp_chunk})
+        gp = dataclasses.replace(gp, chunk=args.gp_chunk,
+                                 index_spec=dataclasses.replace(gp.index_spec, query_block=args.query_block))
         npgp = NumpyGP(gp, gp_params)
         # The numpy reference computes the same thing: check on a few particles.
         x0, u0 = parts[0, :4], np.broadcast_to(acts[0], (4, 2))
@@ -310,7 +316,7 @@ def main(argv=None) -> int:
             else:
                 net = mdl.net().init(jax.random.key(0), dummy)
             norm = models.Normalizer(jnp.zeros(4), jnp.ones(4), jnp.zeros(2), 0.1 * jnp.ones(2))
-            p = models.BNNParams(norm, net)
+            p = models.BNNParams(norm, net, jnp.zeros(2))
             source = "freshly initialised"
         t, c, times = time_jax(mdl, p, parts, acts, args.repeats)
         per, n = baseline_bnn(mdl, p, parts, acts, args.baseline_beliefs, ensemble=name == "ensemble")

@@ -48,7 +48,8 @@ def test_dropout_sample_spread_matches_predict(dropout_model):
     mean, var = (np.asarray(a) for a in jax.jit(model.predict)(params, x, u))
     # Fresh masks per particle: the spread includes the dropout (epistemic) part, not only the noise head.
     _, lv0 = model.head(params.net, params.norm.inputs(x, u), None)
-    assert np.all(var > 1.05 * np.exp(np.asarray(lv0)) * np.asarray(params.norm.out_std) ** 2)
+    noise = np.exp(np.asarray(lv0 + params.log_var_scale)) * np.asarray(params.norm.out_std) ** 2
+    assert np.all(var > 1.05 * noise)
     assert np.all(np.abs(s.mean(0) - mean) < 5 * np.sqrt(var / n))
     assert np.all(np.abs(s.var(0) / var - 1) < 6 * np.sqrt(2 / n) + 0.03)  # + predict's own MC error
 
@@ -102,6 +103,18 @@ def test_batched_beliefs_and_checkpoint(which, dropout_model, ensemble_model, tm
     other = "ensemble" if which == "dropout" else "gp"
     with pytest.raises(ValueError, match=f"expected {other}"):
         load(path, expected=other)
+
+
+def test_fit_var_scale_recovers_known_factor():
+    from beliefjax.models.bnn import fit_var_scale
+
+    rng = np.random.default_rng(7)
+    n = 20000
+    spread = rng.uniform(0.5, 2.0, (n, 2))  # per-row head variance
+    mu = 0.3 * rng.normal(size=(8, n, 2))  # masks/members disagree: Var[mu] = 0.09
+    y = mu.mean(0) + np.sqrt(np.array([2.5, 0.4]) * spread + mu.var(0)) * rng.normal(size=(n, 2))
+    c = np.exp(fit_var_scale(mu, np.log(spread)[None].repeat(8, 0), y))
+    np.testing.assert_allclose(c, [2.5, 0.4], rtol=0.05)
 
 
 def test_bnn_bad_input():

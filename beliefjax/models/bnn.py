@@ -34,14 +34,16 @@ MIN_LOGVAR, MAX_LOGVAR = -16.0, 3.0
 
 @dataclasses.dataclass(frozen=True)
 class BNNConfig:
-    """hidden: layer widths; dropout: rate (MC-dropout; 0 for ensemble members); members: E of an
-    ensemble; num_moment_samples: dropout masks averaged by ``predict``; train: optimiser schedule."""
+    """hidden: layer widths; dropout: rate (MC-dropout only); members: E of an ensemble;
+    num_moment_samples: dropout masks averaged by ``predict``; calibrate: fit the noise-variance factor
+    on the validation rows (``fit_var_scale``); train: optimiser schedule."""
 
     hidden: tuple[int, ...] = (200, 200)
     dropout: float = 0.05
     members: int = 5
     num_moment_samples: int = 64
     use_failed: bool = True
+    calibrate: bool = True
     train: TrainConfig = TrainConfig()
 
     def __post_init__(self):
@@ -58,10 +60,12 @@ class BNNConfig:
 
 @struct.dataclass
 class BNNParams:
-    """norm: normalisation; net: flax MLP parameters (stacked along a leading member axis for an ensemble)."""
+    """norm: normalisation; net: flax MLP parameters (stacked along a leading member axis for an ensemble);
+    log_var_scale: (n,) log factor on the noise head's variance, fitted on validation data (0: none)."""
 
     norm: Normalizer
     net: Any
+    log_var_scale: jax.Array
 
 
 def bounded_logvar(raw: jax.Array) -> jax.Array:
@@ -113,7 +117,7 @@ class _NetModel(TransitionModel):
         return cls(**d)
 
     def params_template(self) -> BNNParams:
-        return BNNParams(Normalizer.template(), None)
+        return BNNParams(Normalizer.template(), None, None)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,6 +135,7 @@ class DropoutBNN(_NetModel):
         z = params.norm.inputs(x, u)
         keys = jax.random.split(jax.random.key(0), self.num_moment_samples)
         mu, lv = jax.vmap(lambda k: self.head(params.net, z, k))(keys)
+        lv = lv + params.log_var_scale
         mean = jnp.mean(mu, 0)
         var = jnp.mean(jnp.exp(lv), 0) + jnp.var(mu, 0)
         return params.norm.next_state(x, mean, var)
@@ -138,6 +143,7 @@ class DropoutBNN(_NetModel):
     def sample_next(self, params: BNNParams, x, u, *, key, particle=0):
         k_mask, k_noise = jax.random.split(key)
         mu, lv = self.head(params.net, params.norm.inputs(x, u), k_mask)
+        lv = lv + params.log_var_scale
         delta = mu + jnp.exp(0.5 * lv) * jax.random.normal(k_noise, mu.shape, mu.dtype)
         return params.norm.next_state(x, delta, jnp.zeros_like(delta))[0]
 
@@ -152,8 +158,9 @@ class EnsembleBNN(_NetModel):
     model_type: ClassVar[str] = "ensemble"
 
     def member_heads(self, params: BNNParams, z: jax.Array):
-        """(E, ..., n) means and log-variances of every member at z (..., d)."""
-        return jax.vmap(lambda p: self.head(p, z, None))(params.net)
+        """(E, ..., n) means and (calibrated) noise log-variances of every member at z (..., d)."""
+        mu, lv = jax.vmap(lambda p: self.head(p, z, None))(params.net)
+        return mu, lv + params.log_var_scale
 
     def predict(self, params: BNNParams, x, u):
         mu, lv = self.member_heads(params, params.norm.inputs(x, u))
@@ -165,6 +172,7 @@ class EnsembleBNN(_NetModel):
         member = jnp.asarray(particle) % self.members
         net = jax.tree.map(lambda a: a[member], params.net)
         mu, lv = self.head(net, params.norm.inputs(x, u), None)
+        lv = lv + params.log_var_scale
         delta = mu + jnp.exp(0.5 * lv) * jax.random.normal(key, mu.shape, mu.dtype)
         return params.norm.next_state(x, delta, jnp.zeros_like(delta))[0]
 
@@ -178,10 +186,30 @@ class EnsembleBNN(_NetModel):
         xs = xs.reshape(groups, e, self.n).swapaxes(0, 1)  # (E, G, n): row i*E + j -> member j
         z = params.norm.inputs(xs, jnp.broadcast_to(u, xs.shape[:-1] + u.shape[-1:]))
         mu, lv = jax.vmap(lambda p, zz: self.head(p, zz, None))(params.net, z)
+        lv = lv + params.log_var_scale
         eps = jax.random.normal(key, (groups * e, self.n), mu.dtype).reshape(groups, e, self.n).swapaxes(0, 1)
         delta = mu + jnp.exp(0.5 * lv) * eps
         out = params.norm.next_state(xs, delta, jnp.zeros_like(delta))[0]
         return out.swapaxes(0, 1).reshape(groups * e, self.n)[:m_count]
+
+
+def fit_var_scale(mu: np.ndarray, logvar: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Log factor c (n,) on the noise variance minimising the validation NLL of the mixture predictive
+    N(E[mu], c E[sigma^2] + Var[mu]); mu, logvar: (S, N, n) per mask or member, y: (N, n).
+
+    MC-dropout's noise head is trained under dropout, so its variance already absorbs part of the
+    spread of the masked means; adding Var[mu] again at prediction counts it twice. This one number
+    per output (temperature-style recalibration on held-out validation rows) undoes that.
+    """
+    mu, logvar, y = (np.asarray(a, np.float64) for a in (mu, logvar, y))
+    a, b = np.exp(logvar).mean(0), mu.var(0)
+    r2 = (y - mu.mean(0)) ** 2
+    grid = np.linspace(-4.0, 4.0, 801)
+    out = np.zeros(y.shape[1])
+    for j in range(y.shape[1]):
+        v = np.exp(grid)[:, None] * a[None, :, j] + b[None, :, j]
+        out[j] = grid[np.argmin(np.mean(np.log(v) + r2[None, :, j] / v, axis=1))]
+    return out
 
 
 def _prepare(batch: TransitionBatch, cfg: BNNConfig, what: str):
@@ -212,7 +240,15 @@ def fit_bnn(batch: TransitionBatch, cfg: BNNConfig | dict | None = None, *, key:
         return gaussian_nll(mu, lv, batch["y"])
 
     best, history = train_fit(net, loss_fn, tr, va, cfg.train, key=k_train, desc="bnn", progress=progress)
-    return model, BNNParams(norm, best), dict(n_train=len(tr["z"]), n_val=len(va["z"]), history=history)
+    scale = np.zeros(model.n)
+    if cfg.calibrate:
+        zv = jnp.asarray(va["z"][: cfg.train.val_max])
+        keys = jax.random.split(jax.random.fold_in(key, 7), 32)
+        mu, lv = jax.jit(jax.vmap(lambda k: model.head(best, zv, k)))(keys)
+        scale = fit_var_scale(mu, lv, va["y"][: cfg.train.val_max])
+    params = BNNParams(norm, best, jnp.asarray(scale, norm.in_mean.dtype))
+    return model, params, dict(n_train=len(tr["z"]), n_val=len(va["z"]), history=history,
+                               var_scale=np.exp(scale).tolist())
 
 
 def fit_ensemble(batch: TransitionBatch, cfg: BNNConfig | dict | None = None, *, key: jax.Array,
@@ -231,4 +267,11 @@ def fit_ensemble(batch: TransitionBatch, cfg: BNNConfig | dict | None = None, *,
 
     best, history = train_fit(net, loss_fn, tr, va, cfg.train, key=k_train, members=cfg.members, desc="ensemble",
                               progress=progress)
-    return model, BNNParams(norm, best), dict(n_train=len(tr["z"]), n_val=len(va["z"]), history=history)
+    scale = np.zeros(model.n)
+    if cfg.calibrate:
+        zv = jnp.asarray(va["z"][: cfg.train.val_max])
+        mu, lv = jax.jit(jax.vmap(lambda p: model.head(p, zv, None)))(best)
+        scale = fit_var_scale(mu, lv, va["y"][: cfg.train.val_max])
+    params = BNNParams(norm, best, jnp.asarray(scale, norm.in_mean.dtype))
+    return model, params, dict(n_train=len(tr["z"]), n_val=len(va["z"]), history=history,
+                               var_scale=np.exp(scale).tolist())

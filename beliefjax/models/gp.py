@@ -56,7 +56,8 @@ class GPConfig:
     space of a Gaussian prior centred on the global fit that regularises each anchor's fit (0: none);
     jitter: added to the diagonal besides the noise; min_noise_var: lower bound of the noise
     variance (normalised units; keeps float32 factorisations stable where the data is noiseless);
-    chunk: queries per bounded batch of per-particle GP solves; use_failed: train on the transitions
+    chunk: queries per bounded batch of per-particle GP solves; query_block: queries per bounded batch of
+    the neighbour search (larger on a GPU); use_failed: train on the transitions
     that ended in failure too (their x_next is a draw of the same dynamics).
     """
 
@@ -78,6 +79,7 @@ class GPConfig:
     jitter: float = 1e-6
     min_noise_var: float = 1e-4
     chunk: int = 1024
+    query_block: int = 2048
     use_failed: bool = True
     cell_quantile: float = 0.9
 
@@ -88,7 +90,7 @@ class GPConfig:
             raise ModelInputError(f"gp: neighbor_mode = {self.neighbor_mode!r} is not one of {NEIGHBOR_MODES}")
         if self.search not in ("grid", "brute"):
             raise ModelInputError(f"gp: search = {self.search!r} is not one of ('grid', 'brute')")
-        for name in ("k", "num_anchors", "fit_neighborhoods", "chunk", "anchor_chunk"):
+        for name in ("k", "num_anchors", "fit_neighborhoods", "chunk", "anchor_chunk", "query_block"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
                 raise ModelInputError(f"gp: {name} = {v!r} must be a positive integer")
@@ -453,7 +455,8 @@ def fit_gp(batch: TransitionBatch, cfg: GPConfig | dict | None = None, *, key: j
     dtype = norm.in_mean.dtype
     z = np.asarray((np.concatenate([b.x, b.u], 1) - np.asarray(norm.in_mean)) / np.asarray(norm.in_std), dtype)
     y = np.asarray((b.x_next - b.x - np.asarray(norm.out_mean)) / np.asarray(norm.out_std), dtype)
-    spec, index = build_index(z, cfg.k, kind=cfg.search, cell_quantile=cfg.cell_quantile)
+    spec, index = build_index(z, cfg.k, kind=cfg.search, cell_quantile=cfg.cell_quantile,
+                              query_block=cfg.query_block)
     targets = jnp.asarray(y[np.asarray(index.order)])
     d = n + m
     h0 = GPHyper(jnp.full((n, d), math.log(cfg.init_lengthscale), dtype),
@@ -481,7 +484,8 @@ def fit_gp(batch: TransitionBatch, cfg: GPConfig | dict | None = None, *, key: j
         t2 = time.monotonic()
         rng_a = np.random.default_rng(int(jax.random.randint(k_anchor, (), 0, 2**31 - 1)))
         a_rows = rng_a.choice(n_rows, size=min(cfg.num_anchors, n_rows), replace=False)
-        a_spec, a_index = build_index(z[a_rows], 1, kind=cfg.search, cell_quantile=0.99)
+        a_spec, a_index = build_index(z[a_rows], 1, kind=cfg.search, cell_quantile=0.99,
+                                      query_block=cfg.query_block)
         a_z = np.asarray(a_index.points)
         hs, before, after, at_global = [], [], [], []
         global_lml = jax.jit(lambda X, Y: jax.vmap(lambda x, y: neighborhood_lml(hg, x, y, cfg.jitter))(X, Y))

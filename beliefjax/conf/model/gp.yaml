@@ -18,5 +18,6 @@ init_noise_var: 0.1
 jitter: 1.0e-06
 min_noise_var: 1.0e-04
 chunk: 1024
+query_block: 2048
 use_failed: true
 cell_quantile: 0.9
