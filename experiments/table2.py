@@ -65,9 +65,11 @@ ROWS = [("Initial Solution Time [s]", "initial_solution_time", "{:.1f}"),
 
 
 # --------------------------------------------------------------------------------------------------
-def build_model(mcfg: dict[str, Any], env, params, *, progress: bool = True) -> tuple[BeliefModel, dict[str, Any]]:
+def build_model(mcfg: dict[str, Any], env, params, *, progress: bool = True,
+                cache_dir: Path | None = None) -> tuple[BeliefModel, dict[str, Any]]:
     """The planner's models from the ``model`` config node: analytic, or the local GP + classifier
-    (loaded from checkpoints, or fitted on the first ``transitions`` of the dataset)."""
+    (loaded from checkpoints, from ``cache_dir`` if fitted there before with the same config, or
+    fitted on the first ``transitions`` of the dataset and saved to ``cache_dir``)."""
     kind = mcfg.get("kind")
     if kind == "analytic":
         tm = EnvTransitionModel(env, num_moment_samples=int(mcfg.get("num_moment_samples", 256)))
@@ -80,6 +82,7 @@ def build_model(mcfg: dict[str, Any], env, params, *, progress: bool = True) -> 
     info: dict[str, Any] = dict(kind="gp")
     batch = None
     if mcfg.get("checkpoint") is None or mcfg.get("classifier_checkpoint") is None:
+        info["dataset_id"] = bdata.manifest_id(mcfg["data"])
         batch = bdata.load(mcfg["data"], env=env.name)
         n = min(int(mcfg["transitions"]), len(batch))
         batch = type(batch)(**{f: getattr(batch, f)[:n] for f in ("x", "u", "x_next", "failed", "episode", "step")})
@@ -87,23 +90,43 @@ def build_model(mcfg: dict[str, Any], env, params, *, progress: bool = True) -> 
     key = jax.random.key(int(mcfg.get("seed", 0)))
     k_gp, k_clf = jax.random.split(key)
     t0 = time.monotonic()
+    # Fitted models are cached beside the results (keyed by the model config), so that a resumed
+    # run does not refit them.
+    digest = _digest(dict(mcfg=mcfg, dataset=info.get("dataset_id")))
+    cached = {name: cache_dir / f"{name}.msgpack" for name in ("gp", "classifier")} if cache_dir else {}
     if mcfg.get("checkpoint") is not None:
         gp, gp_params = _load(models, mcfg["checkpoint"])
         info["checkpoint"] = str(mcfg["checkpoint"])
+    elif cached and _cache_ok(models, cached["gp"], digest):
+        gp, gp_params = _load(models, cached["gp"])
+        info["cached"] = str(cached["gp"])
     else:
         gp, gp_params, gp_info = models.fit_gp(batch, dict(mcfg.get("gp") or {}), key=k_gp, progress=progress)
         info["gp_fit"] = gp_info
+        if cached:
+            models.save(cached["gp"], gp, gp_params, config=mcfg, dataset=info.get("dataset_id"),
+                        extra=dict(digest=digest))
     if hasattr(gp, "with_neighbor_mode") and mcfg.get("neighbor_mode"):
         gp = gp.with_neighbor_mode(mcfg["neighbor_mode"])
     if mcfg.get("classifier_checkpoint") is not None:
         clf, clf_params = _load(models, mcfg["classifier_checkpoint"])
         info["classifier_checkpoint"] = str(mcfg["classifier_checkpoint"])
+    elif cached and _cache_ok(models, cached["classifier"], digest):
+        clf, clf_params = _load(models, cached["classifier"])
+        info["classifier_cached"] = str(cached["classifier"])
     else:
         clf, clf_params, clf_info = models.fit_classifier(batch, dict(mcfg.get("classifier") or {}) or None,
                                                           key=k_clf, progress=progress)
         info["classifier_fit"] = clf_info
+        if cached:
+            models.save(cached["classifier"], clf, clf_params, config=mcfg, dataset=info.get("dataset_id"),
+                        extra=dict(digest=digest))
     info["model_s"] = round(time.monotonic() - t0, 2)
     return BeliefModel(gp, clf, gp_params, clf_params), info
+
+
+def _cache_ok(models, path: Path, digest: str) -> bool:
+    return path.is_file() and models.read_header(path).get("extra", {}).get("digest") == digest
 
 
 def _load(models, path):
@@ -191,7 +214,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"table2: env {env.name}, model {c['model']['kind']}, {exp['trials']} trials x {algorithms}, "
           f"time limit {exp['time_limit']} s, device {dev.platform} ({dev.device_kind}); out {out}", flush=True)
 
-    model, model_info = build_model(c["model"], env, params, progress=bool(exp.get("progress", True)))
+    model, model_info = build_model(c["model"], env, params, progress=bool(exp.get("progress", True)),
+                                    cache_dir=out / "models")
     write_json(out / "model_info.json", json.loads(json.dumps(model_info, default=str)))
     from tqdm.auto import tqdm
 

@@ -35,7 +35,8 @@ class PlannerConfig:
     deterministic: bool = False          # STANDARD: the model's predictive mean instead of a sample
     validity_threshold: float | None = None  # STANDARD: a particle survives iff p_s >= this (0.5)
     check_env_validity: bool = True      # propagated particles outside env.is_valid fail too
-    filter_candidates: bool = True       # drop candidate actions whose expected p_valid < delta
+    filter_candidates: bool = True       # drop candidate actions whose expected p_valid < delta ...
+    filter_particles: int = 32           # ... estimated from this many of the particles
     time_limit: float = 60.0             # seconds of planning (compilation excluded)
     max_iterations: int | None = None    # stop after this many steps (None: time limit only)
     capacity: int = 20_000               # preallocated tree nodes
@@ -44,6 +45,8 @@ class PlannerConfig:
     sync_every: int = 8                  # compiled calls between host checks of (solved, best cost)
     num_candidates: int = 8              # candidate actions per node for a continuous action space
     dominance_radius: float = 0.05       # prune nodes dominated within this radius (0: off); see search.py
+    dominance_slack: float = 0.005       # ... allowing this much lower p_valid / p_success (sampling noise)
+    dominance_spread_slack: float = 0.05  # ... and this much (relative) larger spread
     predict_dominance: bool = True       # drop candidates whose predicted child is already dominated
     selection_temperature: float = 0.5   # SearchSelection: p ~ exp(-(cost + h) / temperature) ...
     selection_uniform: float = 0.05      # ... mixed with this weight of uniform, so never zero
@@ -64,6 +67,7 @@ class PlannerConfig:
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not (0.0 < v <= 1.0):
                 bad(f, "must lie in (0, 1]")
         for f in ("particles", "capacity", "batch", "iterations_per_call", "sync_every", "num_candidates",
+                  "filter_particles",
                   "mean_shift_iterations", "mean_shift_seeds"):
             v = getattr(self, f)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
@@ -84,6 +88,10 @@ class PlannerConfig:
             bad("validity_threshold", "must be None or lie in [0, 1]")
         if not (isinstance(self.dominance_radius, (int, float)) and self.dominance_radius >= 0):
             bad("dominance_radius", "must be a number >= 0 (0 turns dominance pruning off)")
+        for f in ("dominance_slack", "dominance_spread_slack"):
+            v = getattr(self, f)
+            if not (isinstance(v, (int, float)) and 0 <= v < 1):
+                bad(f, "must lie in [0, 1)")
         if not (self.selection_temperature > 0):
             bad("selection_temperature", "must be positive")
         if not (0.0 < self.selection_uniform <= 1.0):
@@ -109,7 +117,8 @@ class PlannerConfig:
             iterations_per_call=self.iterations_per_call, num_candidates=self.num_candidates,
             mean_only=self.mean_only, deterministic=self.deterministic,
             validity_threshold=self.validity_threshold, check_env_validity=self.check_env_validity,
-            filter_candidates=self.filter_candidates, predict_dominance=self.predict_dominance,
+            filter_candidates=self.filter_candidates, filter_particles=self.filter_particles,
+            predict_dominance=self.predict_dominance,
             mean_shift_iterations=self.mean_shift_iterations,
             mean_shift_seeds=self.mean_shift_seeds)
 
@@ -119,7 +128,8 @@ class PlannerConfig:
         f32 = lambda v: jnp.asarray(v, jnp.float32)  # noqa: E731
         return StepParams(delta=f32(self.delta), kappa=f32(self.kappa), temperature=f32(self.selection_temperature),
                           uniform=f32(self.selection_uniform), bandwidth=f32(bw),
-                          dominance_radius=f32(self.dominance_radius))
+                          dominance_radius=f32(self.dominance_radius), dominance_slack=f32(self.dominance_slack),
+                          dominance_spread_slack=f32(self.dominance_spread_slack))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -136,6 +146,7 @@ class StepStatic:
     validity_threshold: float | None
     check_env_validity: bool
     filter_candidates: bool
+    filter_particles: int
     predict_dominance: bool
     mean_shift_iterations: int
     mean_shift_seeds: int
@@ -151,6 +162,8 @@ class StepParams:
     uniform: Any
     bandwidth: Any
     dominance_radius: Any
+    dominance_slack: Any
+    dominance_spread_slack: Any
 
 
 def from_dict(d: dict[str, Any]) -> PlannerConfig:

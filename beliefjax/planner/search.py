@@ -12,6 +12,7 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from flax import struct
 
 from beliefjax.belief import expected_p_valid, goal_fraction, goal_overlap, propagate
@@ -52,8 +53,8 @@ def spread(particles: jax.Array, goal_dim: int) -> jax.Array:
     return jnp.sqrt(jnp.mean(jnp.sum((p - jnp.mean(p, -2, keepdims=True)) ** 2, -1), -1))
 
 
-def dominance(a: dict[str, jax.Array], b: dict[str, jax.Array], radius: jax.Array,
-              goal_dim: int) -> tuple[jax.Array, jax.Array]:
+def dominance(a: dict[str, jax.Array], b: dict[str, jax.Array], radius: jax.Array, goal_dim: int,
+              slack: jax.Array | float = 0.0, spread_slack: jax.Array | float = 0.0) -> tuple[jax.Array, jax.Array]:
     """``(a dominates b, b dominates a)``, broadcasting over the leading axes of a and b.
 
     a and b hold ``mean``, ``cost``, ``p_valid``, ``p_success`` and ``spread``. A node dominates
@@ -62,15 +63,20 @@ def dominance(a: dict[str, jax.Array], b: dict[str, jax.Array], radius: jax.Arra
     is then at least as good from it. This is the pruning of the sparse tree planners (SST, DIRT)
     that Alg. 2 builds on, carried over to beliefs; without it a tree over a grid of actions fills up
     with copies of the same states. ``radius = 0`` turns it off.
+
+    The probabilities are estimates from M particles (steps of 1 / M), so "no worse" allows ``slack``
+    on p_valid and p_success and a relative ``spread_slack`` on the spread; otherwise sampling noise
+    alone keeps near-copies of a state apart.
     """
     # Summed coordinate by coordinate: no trailing axis of size g in the (.., C) broadcast (faster on CPU).
     d2 = sum((a["mean"][..., d] - b["mean"][..., d]) ** 2 for d in range(goal_dim))
     close = (radius > 0) & (d2 <= radius**2)
-    a_le = (a["cost"] <= b["cost"]) & (a["p_valid"] >= b["p_valid"]) & (a["p_success"] >= b["p_success"]) \
-        & (a["spread"] <= b["spread"])
-    b_le = (b["cost"] <= a["cost"]) & (b["p_valid"] >= a["p_valid"]) & (b["p_success"] >= a["p_success"]) \
-        & (b["spread"] <= a["spread"])
-    return close & a_le, close & b_le
+
+    def no_worse(x, y):
+        return ((x["cost"] <= y["cost"]) & (x["p_valid"] >= y["p_valid"] - slack)
+                & (x["p_success"] >= y["p_success"] - slack) & (x["spread"] <= y["spread"] * (1.0 + spread_slack)))
+
+    return close & no_worse(a, b), close & no_worse(b, a)
 
 
 def num_candidates(space: ActionSpace, static: StepStatic) -> int:
@@ -176,7 +182,8 @@ def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, s
     U is the discrete action set, or ``num_candidates`` actions sampled in the box. Each candidate is
     scored by the heuristic of its predicted next mean (the model's predictive mean at the belief
     mean), so that it is consumed best first (Alg. 2 line 10). With ``filter_candidates``, actions
-    whose expected p_valid (the mean classifier probability over the particles) is below delta get
+    whose expected p_valid (the mean classifier probability over ``filter_particles`` of the
+    particles) is below delta get
     an infinite score: their child would be pruned by line 17 anyway, and propagating it is the
     expensive part.
     """
@@ -188,7 +195,11 @@ def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, s
     pred = jax.vmap(lambda ui: model.transition.predict(model.transition_params, mean, ui)[0])(u)
     h = heuristic(pred, problem.goal, problem.goal_dim)
     if static.filter_candidates:
-        ev = jax.vmap(lambda ui: expected_p_valid(model, Belief(particles), ui, static.validity_threshold))(u)
+        # The expectation over a fixed subset of the particles: the classifier over all M particles
+        # for every candidate costs more than the propagation itself.
+        sub = particles[np.linspace(0, particles.shape[0] - 1, min(static.filter_particles, particles.shape[0]))
+                        .round().astype(np.int32)]
+        ev = jax.vmap(lambda ui: expected_p_valid(model, Belief(sub), ui, static.validity_threshold))(u)
         h = jnp.where(ev >= sp.delta, h, jnp.inf)
     return u, jnp.where(jnp.isnan(h), jnp.inf, h), pred
 
@@ -255,7 +266,8 @@ def step(tree: Tree, problem: Problem, sp: StepParams, *, static: StepStatic, en
                                                                        axis=-1))[..., None],
                      p_valid=col(tree.p_valid), p_success=col(tree.p_success), spread=col(tree.spread))
         dom = jnp.any(in_tree[:, None] & dominance(jax.tree.map(lambda v: v[:, None], nodes_d), bound,
-                                                   sp.dominance_radius, g)[0], axis=-1)  # (K, A)
+                                                   sp.dominance_radius, g, sp.dominance_slack,
+                                                   sp.dominance_spread_slack)[0], axis=-1)  # (K, A)
         row = cand_h[nodes]
         skip = valid[:, None] & dom & jnp.isfinite(row)
         skipped = jnp.sum(skip & (occurrence == 0)[:, None], dtype=jnp.int32)  # each node counted once
@@ -291,7 +303,8 @@ def step(tree: Tree, problem: Problem, sp: StepParams, *, static: StepStatic, en
     # dominated by a kept child are no longer selected.
     child = dict(mean=mean[:, None], cost=cost[:, None], p_valid=p_valid[:, None], p_success=p_success[:, None],
                  spread=spread(x, g)[:, None])
-    node_dom, child_dom = dominance(nodes_d, child, sp.dominance_radius, g)  # (K, C) each
+    node_dom, child_dom = dominance(nodes_d, child, sp.dominance_radius, g, sp.dominance_slack,
+                                    sp.dominance_spread_slack)  # (K, C) each
     ok_dom = ~jnp.any(in_tree & node_dom, axis=1)
     keep = pair & ok_valid & ok_success & ok_cost & ok_dom
     slot = tree.size + jnp.cumsum(keep) - 1

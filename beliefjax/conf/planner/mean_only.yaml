@@ -10,6 +10,7 @@ deterministic: false
 validity_threshold: null
 check_env_validity: true
 filter_candidates: true
+filter_particles: 32
 time_limit: 60.0
 max_iterations: null
 capacity: 20000
@@ -18,6 +19,8 @@ iterations_per_call: 1
 sync_every: 8
 num_candidates: 8
 dominance_radius: 0.05
+dominance_slack: 0.005
+dominance_spread_slack: 0.05
 predict_dominance: true
 selection_temperature: 0.5
 selection_uniform: 0.05

@@ -3,10 +3,12 @@ kind: gp
 data: data/${env.name}       # python -m beliefjax.collect env=<env> transitions=500000 seed=0 out=data/<env>
 transitions: 500000          # the first this many transitions of the dataset
 checkpoint: null             # a transition-model checkpoint to load (beliefjax.models.load); null: fit here
+                             # (and cache under <out>/models, reused by a re-run with the same model config)
 classifier_checkpoint: null  # a classifier checkpoint to load; null: fit here
 neighbor_mode: mean          # the authors' shortcut for a belief: neighbours and factors at its mean
 gp:                          # beliefjax.models.GPConfig fields (when fitting)
   k: 100
-  hyper_mode: global
+  hyper_mode: anchors        # hyperparameters of the nearest of 10,000 anchors, as the authors precomputed
+  num_anchors: 10000
 classifier: {}               # classifier config fields (when fitting)
 seed: 0
