@@ -1,9 +1,9 @@
 """The main job, end to end on a laptop CPU in a few minutes:
 
     python -m beliefjax.demo                      # point2d: collect, train, plan, roll out, table, figure
-    python -m beliefjax.demo transitions=20000 robust_time_limit=30 out=runs/demo
+    python -m beliefjax.demo env=point2d_authors robust_time_limit=30 out=runs/demo_authors
 
-1. collects a small point2d dataset (random-action episodes, ``beliefjax.collect``);
+1. collects a point2d dataset (500,000 random-action transitions, seconds; ``beliefjax.collect``);
 2. fits the local GP transition model and the failure classifier on it (``beliefjax.models``);
 3. plans with ROBUST and STANDARD on the learned models (``beliefjax.planner``);
 4. rolls every plan out in the true system (``beliefjax.rollout``);
@@ -33,21 +33,23 @@ ALGORITHM_NAMES = {"robust": "ROBUST", "mean_only": "MEAN-ONLY", "standard": "ST
 class DemoConfig:
     env: str = "point2d"
     env_overrides: dict[str, Any] = dataclasses.field(default_factory=dict)  # fields of the env's config
-    transitions: int = 50_000
+    transitions: int = 500_000
     seed: int = 0
     out: str = "runs/demo"
     algorithms: tuple[str, ...] = ("standard", "robust")
     robust_time_limit: float = 60.0
     standard_time_limit: float = 10.0
     particles: int = 420
+    batch: int = 8                   # (node, action) pairs per planner step
     delta: float | None = None       # None: 0.99 on point2d, 0.95 on point2d_authors
     kappa: float = 0.9
     goal_radius: float = 0.08
     rollouts: int = 100
     reach_radius: float = 0.1
-    gp: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(k=100, hyper_mode="global",
+    gp: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(k=50, hyper_mode="anchors", num_anchors=5000,
                                                                          neighbor_mode="mean"))
-    classifier: dict[str, Any] = dataclasses.field(default_factory=dict)
+    classifier: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(
+        hidden=(256, 256, 256), train=dict(max_epochs=60, patience=6)))
     progress: bool = True
 
     def __post_init__(self):
@@ -115,7 +117,8 @@ def run(cfg: DemoConfig) -> dict[str, Any]:
     for algo in cfg.algorithms:
         limit = cfg.robust_time_limit if algo != "standard" else cfg.standard_time_limit
         print(f"[3/4] planning with {ALGORITHM_NAMES[algo]} (time limit {limit:g} s) and rolling out", flush=True)
-        overrides = dict(delta=cfg.planner_delta(), kappa=cfg.kappa, goal_radius=cfg.goal_radius, time_limit=limit)
+        overrides = dict(delta=cfg.planner_delta(), kappa=cfg.kappa, goal_radius=cfg.goal_radius, time_limit=limit,
+                         batch=cfg.batch)
         if algo != "standard":
             overrides["particles"] = cfg.particles
         records.append(plan_and_rollout(model, env, params, algo, overrides, seed=cfg.seed, rollouts=cfg.rollouts,

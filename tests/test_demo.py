@@ -11,8 +11,8 @@ from beliefjax import demo
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["transitions=3000", "particles=16", "robust_time_limit=3", "standard_time_limit=2", "rollouts=10",
-        "gp.k=20", "+gp.fit_neighborhoods=8", "+gp.fit_steps=10", "+classifier.train.max_epochs=2",
-        "progress=false"]
+        "gp.k=20", "gp.hyper_mode=global", "+gp.fit_neighborhoods=8", "+gp.fit_steps=10",
+        "classifier.hidden=[32,32]", "classifier.train.max_epochs=2", "progress=false"]
 
 
 def test_demo_end_to_end(tmp_path, capsys):

@@ -10,5 +10,9 @@ gp:                          # beliefjax.models.GPConfig fields (when fitting)
   k: 100
   hyper_mode: anchors        # hyperparameters of the nearest of 10,000 anchors, as the authors precomputed
   num_anchors: 10000
-classifier: {}               # classifier config fields (when fitting)
+classifier:                  # beliefjax.models.ClassifierConfig fields (when fitting). delta = 0.99 needs p_s
+  hidden: [256, 256, 256]    # sharp near the start and the workspace edge: the default 2 x 128 for 20 epochs
+  train:                     # was measured at 0.987-0.992 there (true 1.0), which prunes every path
+    max_epochs: 60
+    patience: 6
 seed: 0
