@@ -117,6 +117,20 @@ def test_fit_var_scale_recovers_known_factor():
     np.testing.assert_allclose(c, [2.5, 0.4], rtol=0.05)
 
 
+def test_dropout_masks_rate_and_independence():
+    from beliefjax.models.training import dropout_keep, dropout_seed
+
+    seeds = dropout_seed(jax.random.key(0), (2000,))
+    keep = np.asarray(dropout_keep(seeds, 1, 200, 0.2))
+    n = keep.size
+    assert abs(keep.mean() - 0.8) < 5 * np.sqrt(0.16 / n)
+    # Masks of different particles and different layers are uncorrelated.
+    other = np.asarray(dropout_keep(seeds, 0, 200, 0.2))
+    for a, b in ((keep[:-1], keep[1:]), (keep, other), (keep[:, :-1], keep[:, 1:])):
+        agree = np.mean(a == b)
+        assert abs(agree - (0.8**2 + 0.2**2)) < 5 * np.sqrt(0.68 * 0.32 / a.size)
+
+
 def test_bnn_bad_input():
     b = make_batch(n=200)
     with pytest.raises(ModelInputError, match="field 'x' has shape \\(200, 2, 1\\), expected \\(N, n\\)"):

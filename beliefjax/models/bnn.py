@@ -25,7 +25,7 @@ from flax import struct
 from beliefjax.models.base import TransitionModel
 from beliefjax.models.common import ModelInputError, Normalizer, check_batch, holdout_split
 from beliefjax.models.gp import as_config
-from beliefjax.models.training import MLP, TrainConfig
+from beliefjax.models.training import MLP, TrainConfig, dropout_seed
 from beliefjax.models.training import fit as train_fit
 from beliefjax.types import TransitionBatch
 
@@ -36,14 +36,15 @@ MIN_LOGVAR, MAX_LOGVAR = -16.0, 3.0
 class BNNConfig:
     """hidden: layer widths; dropout: rate (MC-dropout only); members: E of an ensemble;
     num_moment_samples: dropout masks averaged by ``predict``; calibrate: fit the noise-variance factor
-    on the validation rows (``fit_var_scale``); train: optimiser schedule."""
+    on the validation rows (``fit_var_scale``); None: for MC-dropout only, whose noise head is trained
+    under dropout (ensemble members are not, and need no correction); train: optimiser schedule."""
 
     hidden: tuple[int, ...] = (200, 200)
     dropout: float = 0.05
     members: int = 5
     num_moment_samples: int = 64
     use_failed: bool = True
-    calibrate: bool = True
+    calibrate: bool | None = None
     train: TrainConfig = TrainConfig()
 
     def __post_init__(self):
@@ -98,11 +99,10 @@ class _NetModel(TransitionModel):
         return MLP(self.hidden, 2 * self.n, getattr(self, "dropout", 0.0))
 
     def head(self, net_params: Any, z: jax.Array, key: jax.Array | None) -> tuple[jax.Array, jax.Array]:
-        """Normalised (mean, logvar) of the state change at z (..., d); dropout on iff ``key`` is given."""
-        if key is None:
-            out = self.net().apply(net_params, z, deterministic=True)
-        else:
-            out = self.net().apply(net_params, z, deterministic=False, rngs={"dropout": key})
+        """Normalised (mean, logvar) of the state change at z (..., d); dropout on iff ``key`` is given
+        (a fresh mask for every row of z)."""
+        seed = None if key is None else dropout_seed(key, z.shape[:-1])
+        out = self.net().apply(net_params, z, seed)
         return out[..., : self.n], bounded_logvar(out[..., self.n:])
 
     def static_config(self) -> dict[str, Any]:
@@ -241,7 +241,7 @@ def fit_bnn(batch: TransitionBatch, cfg: BNNConfig | dict | None = None, *, key:
 
     best, history = train_fit(net, loss_fn, tr, va, cfg.train, key=k_train, desc="bnn", progress=progress)
     scale = np.zeros(model.n)
-    if cfg.calibrate:
+    if cfg.calibrate or cfg.calibrate is None:
         zv = jnp.asarray(va["z"][: cfg.train.val_max])
         keys = jax.random.split(jax.random.fold_in(key, 7), 32)
         mu, lv = jax.jit(jax.vmap(lambda k: model.head(best, zv, k)))(keys)

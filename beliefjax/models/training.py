@@ -20,19 +20,47 @@ import optax
 from flax import linen as nn
 
 
+def _fmix32(h: jax.Array) -> jax.Array:
+    """MurmurHash3's 32-bit finaliser: a cheap bijective integer mix with full avalanche."""
+    h = h ^ (h >> 16)
+    h = h * jnp.uint32(0x85EBCA6B)
+    h = h ^ (h >> 13)
+    h = h * jnp.uint32(0xC2B2AE35)
+    return h ^ (h >> 16)
+
+
+def dropout_keep(seed: jax.Array, layer: int, width: int, rate: float) -> jax.Array:
+    """Keep-mask (..., width) of one layer for per-row 64-bit seeds (..., 2) uint32.
+
+    The bits are a hash of (seed, layer, unit) rather than ``jax.random`` bits: a mask per particle
+    needs hundreds of bits per particle, and threefry bits cost about 40x more on a CPU, where they
+    dominated MC-dropout propagation. Dropout masks need independence, not cryptographic strength.
+    """
+    unit = jnp.arange(width, dtype=jnp.uint32) + jnp.uint32(layer * 0x10000)
+    h = _fmix32(seed[..., :1] ^ (unit * jnp.uint32(0x9E3779B9)))
+    h = _fmix32(h ^ seed[..., 1:2])
+    return h >= jnp.uint32(min(int(rate * 2**32), 2**32 - 1))
+
+
+def dropout_seed(key: jax.Array, shape: tuple[int, ...] = ()) -> jax.Array:
+    """Per-row dropout seeds (*shape, 2) uint32 from a key."""
+    return jax.random.bits(key, shape + (2,), jnp.uint32)
+
+
 class MLP(nn.Module):
-    """ReLU multilayer perceptron, optional dropout after every hidden layer."""
+    """ReLU multilayer perceptron, optional dropout after every hidden layer (on when ``seed`` is given)."""
 
     hidden: tuple[int, ...]
     out: int
     dropout: float = 0.0
 
     @nn.compact
-    def __call__(self, z: jax.Array, *, deterministic: bool = True) -> jax.Array:
-        for width in self.hidden:
+    def __call__(self, z: jax.Array, seed: jax.Array | None = None) -> jax.Array:
+        for layer, width in enumerate(self.hidden):
             z = nn.relu(nn.Dense(width)(z))
-            if self.dropout > 0:
-                z = nn.Dropout(self.dropout)(z, deterministic=deterministic)
+            if self.dropout > 0 and seed is not None:
+                keep = dropout_keep(seed, layer, width, self.dropout)
+                z = jnp.where(keep, z / (1.0 - self.dropout), 0.0)
         return nn.Dense(self.out)(z)
 
 
