@@ -2,7 +2,9 @@
 
     python benchmarks/bench_planner.py                       # analytic model, K = 1 vs K = 8, 32
     python benchmarks/bench_planner.py --batches 1 16 64 256 --seeds 5
-    python benchmarks/bench_planner.py --model gp --data data/point2d   # a local GP fitted here
+    python benchmarks/bench_planner.py --model gp --checkpoint runs/models/gp/model.msgpack \
+        --classifier runs/models/classifier/model.msgpack --batches 1 8 32 128
+    python benchmarks/bench_planner.py --model gp --data data/point2d    # collect (if missing) and fit here
 
 Two comparisons, both measured in this run on this device:
 1. the planner expanding K = 1 (node, action) pair per step (Alg. 2 as written) against K pairs in
@@ -32,17 +34,33 @@ from beliefjax.planner import PlannerConfig, plan, start_belief
 
 
 def build_model(args, env, params) -> BeliefModel:
+    """The analytic model, or the local GP + classifier: loaded from checkpoints, or fitted in this run
+    on ``--data`` (collected there first when missing), with the Table 2 settings."""
     if args.model == "analytic":
         return BeliefModel(EnvTransitionModel(env), EnvValidityModel(env), params, params)
+    from pathlib import Path
+
     from beliefjax import data as bdata
     from beliefjax import models
 
-    batch = bdata.load(args.data)
-    n = min(args.transitions, len(batch))
-    batch = type(batch)(**{k: getattr(batch, k)[:n] for k in ("x", "u", "x_next", "failed", "episode", "step")})
-    gp, gp_params, _ = models.fit_gp(batch, dict(k=100, hyper_mode="global", neighbor_mode=args.neighbor_mode),
-                                     key=jax.random.key(0), progress=False)
-    clf, clf_params, _ = models.fit_classifier(batch, None, key=jax.random.key(1), progress=False)
+    if args.checkpoint and args.classifier:
+        gp, gp_params = models.load(args.checkpoint, models.TransitionModel)
+        clf, clf_params = models.load(args.classifier, models.ValidityModel)
+    else:
+        if not (Path(args.data) / bdata.MANIFEST).exists():
+            from beliefjax.collect import CollectConfig, collect
+
+            collect(env, args.data, CollectConfig(transitions=args.transitions), progress=False)
+        batch = bdata.load(args.data, env=env.name)
+        t = time.perf_counter()
+        gp, gp_params, _ = models.fit_gp(batch, dict(k=args.gp_k, hyper_mode="anchors", num_anchors=args.gp_anchors),
+                                         key=jax.random.key(0), progress=False)
+        clf, clf_params, _ = models.fit_classifier(
+            batch, dict(hidden=(256, 256, 256), train=dict(max_epochs=60, patience=6)), key=jax.random.key(1),
+            progress=False)
+        print(json.dumps(dict(what="fit_models", transitions=len(batch), seconds=round(time.perf_counter() - t, 1))))
+    if hasattr(gp, "with_neighbor_mode"):
+        gp = gp.with_neighbor_mode(args.neighbor_mode)
     return BeliefModel(gp, clf, gp_params, clf_params)
 
 
@@ -122,8 +140,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="point2d")
     ap.add_argument("--model", choices=("analytic", "gp"), default="analytic")
-    ap.add_argument("--data", default="data/point2d", help="dataset for --model gp")
+    ap.add_argument("--checkpoint", default=None, help="--model gp: a local GP checkpoint (python -m beliefjax.train)")
+    ap.add_argument("--classifier", default=None, help="--model gp: a classifier checkpoint")
+    ap.add_argument("--data", default="data/point2d", help="--model gp without checkpoints: the dataset to fit on "
+                    "(collected there first if missing)")
     ap.add_argument("--transitions", type=int, default=500_000)
+    ap.add_argument("--gp-k", type=int, default=100)
+    ap.add_argument("--gp-anchors", type=int, default=10_000)
     ap.add_argument("--neighbor-mode", default="mean", choices=("mean", "particle"))
     ap.add_argument("--batches", type=int, nargs="+", default=[1, 8, 32])
     ap.add_argument("--seeds", type=int, default=3)

@@ -85,7 +85,7 @@ def main(argv=None) -> int:
     exp = cfg.experiment
     figure4(load_records(args.out), env, env.default_params(), args.dest or args.out / "fig4.png",
             reach_radius=float(exp.reach_radius), planning_radius=float(cfg.planners.robust.goal_radius),
-            trial=args.trial, title=f"{env.name}, model {cfg.model.kind}")
+            trial=args.trial, title=f"{env.name}, model {cfg.models.kind}")
     print(f"wrote {args.dest or args.out / 'fig4.png'}")
     return 0
 

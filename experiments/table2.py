@@ -3,17 +3,18 @@
     python experiments/table2.py                                        # env=point2d, local GP, 25 trials
     python experiments/table2.py env=point2d_authors                    # delta 0.95, as the authors ran it
     python experiments/table2.py experiment.trials=5 experiment.time_limit=30 out=runs/t2_small
-    python experiments/table2.py model=analytic                         # the true model, for reference
-    python experiments/table2.py model.checkpoint=runs/models/gp model.classifier_checkpoint=runs/models/clf
+    python experiments/table2.py models=analytic                         # the true model, for reference
+    python experiments/table2.py models.checkpoint=runs/models/gp/model.msgpack \
+        models.classifier_checkpoint=runs/models/classifier/model.msgpack
 
-Configs: ``experiments/conf`` (``table2.yaml``; groups ``model``, ``experiment``) on top of the
-package's ``env`` and ``planner`` groups. For every algorithm and trial i the planner runs with seed
-``experiment.seed + i`` until ``experiment.time_limit``; a solved plan is rolled out
-``experiment.rollouts`` times in the true env. Each trial is written atomically to
-``<out>/trials/<algorithm>/trial_<i>.json`` as it finishes, and a re-run skips the trials already
-there (it refuses to mix trials of another config). Finally ``<out>`` gets ``trials.csv`` (one row a
-trial), ``table2.csv`` and ``table2.md`` (the table, beside the paper's numbers), ``fig4.png`` and the
-resolved ``config.yaml``.
+Configs: ``experiments/conf`` (``table2.yaml``; groups ``models``, the planner's transition model and
+classifier, and ``experiment``) on top of the package's ``env`` and ``planner`` groups. For every
+algorithm and trial i the planner runs with seed ``experiment.seed + i`` until
+``experiment.time_limit``; a solved plan is rolled out ``experiment.rollouts`` times in the true env.
+Each trial is written atomically to ``<out>/trials/<algorithm>/trial_<i>.json`` as it finishes, and
+a re-run skips the trials already there (it refuses to mix trials of another config). Finally
+``<out>`` gets ``trials.csv`` (one row a trial), ``table2.csv`` and ``table2.md`` (the table, beside
+the paper's numbers), ``fig4.png`` and the resolved ``config.yaml``.
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ ROWS = [("Initial Solution Time [s]", "initial_solution_time", "{:.1f}"),
 # --------------------------------------------------------------------------------------------------
 def build_model(mcfg: dict[str, Any], env, params, *, progress: bool = True,
                 cache_dir: Path | None = None) -> tuple[BeliefModel, dict[str, Any]]:
-    """The planner's models from the ``model`` config node: analytic, or the local GP + classifier
+    """The planner's models from the ``models`` config node: analytic, or the local GP + classifier
     (loaded from checkpoints, from ``cache_dir`` if fitted there before with the same config, or
     fitted on the first ``transitions`` of the dataset and saved to ``cache_dir``)."""
     kind = mcfg.get("kind")
@@ -75,7 +76,7 @@ def build_model(mcfg: dict[str, Any], env, params, *, progress: bool = True,
         tm = EnvTransitionModel(env, num_moment_samples=int(mcfg.get("num_moment_samples", 256)))
         return BeliefModel(tm, EnvValidityModel(env), params, params), dict(kind="analytic")
     if kind != "gp":
-        raise ValueError(f"table2: model.kind = {kind!r} is not 'gp' or 'analytic'")
+        raise ValueError(f"table2: models.kind = {kind!r} is not 'gp' or 'analytic'")
     from beliefjax import data as bdata
     from beliefjax import models
 
@@ -211,17 +212,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     (out / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(c)))
     params = env.default_params()
     dev = jax.devices()[0]
-    print(f"table2: env {env.name}, model {c['model']['kind']}, {exp['trials']} trials x {algorithms}, "
+    print(f"table2: env {env.name}, model {c['models']['kind']}, {exp['trials']} trials x {algorithms}, "
           f"time limit {exp['time_limit']} s, device {dev.platform} ({dev.device_kind}); out {out}", flush=True)
 
-    model, model_info = build_model(c["model"], env, params, progress=bool(exp.get("progress", True)),
+    model, model_info = build_model(c["models"], env, params, progress=bool(exp.get("progress", True)),
                                     cache_dir=out / "models")
     write_json(out / "model_info.json", json.loads(json.dumps(model_info, default=str)))
     from tqdm.auto import tqdm
 
     records: dict[str, list[dict[str, Any]]] = {}
     for a in algorithms:
-        key = _digest(dict(planner=planners[a].__dict__ | {"seed": None}, env=c["env"], model=c["model"],
+        key = _digest(dict(planner=planners[a].__dict__ | {"seed": None}, env=c["env"], model=c["models"],
                            rollouts=exp["rollouts"], reach_radius=exp["reach_radius"], seed=exp["seed"]))
         tdir = out / "trials" / a
         tdir.mkdir(parents=True, exist_ok=True)
@@ -254,7 +255,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     (out / "table2.md").write_text(md + "\n")
     plots.figure4(records, env, params, out / "fig4.png", reach_radius=float(exp["reach_radius"]),
                   planning_radius=float(planners[algorithms[-1]].goal_radius or 0.08),
-                  title=f"{env.name}, model {c['model']['kind']}")
+                  title=f"{env.name}, model {c['models']['kind']}")
     print(md)
     print(f"wrote {out / 'table2.md'}, {out / 'table2.csv'}, {out / 'trials.csv'}, {out / 'fig4.png'}")
     return 0

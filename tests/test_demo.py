@@ -50,3 +50,23 @@ def test_notebook_runs_small():
 
 if __name__ == "__main__":
     pytest.main([__file__])
+
+
+def test_table2_smoke_and_resume(tmp_path, capsys):
+    import sys
+
+    sys.path.insert(0, str(ROOT / "experiments"))
+    import table2
+
+    args = ["models=analytic", "experiment=smoke", "experiment.trials=1", "experiment.algorithms=[standard]",
+            "experiment.time_limit=2", "experiment.rollouts=5", "experiment.progress=false", f"out={tmp_path}"]
+    assert table2.main(args) == 0
+    trial = json.loads((tmp_path / "trials" / "standard" / "trial_000.json").read_text())
+    assert trial["solved"] and trial["num_rollouts"] == 5 and len(trial["rollouts"]["valid"]) == 5
+    assert "STANDARD (paper, Table 2)" in (tmp_path / "table2.md").read_text()
+    assert (tmp_path / "fig4.png").exists() and (tmp_path / "trials.csv").exists()
+    # A re-run skips the finished trial; another config in the same out is refused.
+    assert table2.main(args) == 0
+    assert table2.main([*args, "experiment.rollouts=6"]) == 2
+    assert "another config" in capsys.readouterr().err
+    assert table2.main(["models=nonsense"]) == 2

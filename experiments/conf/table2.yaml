@@ -1,10 +1,10 @@
 # Table 2 of the paper (Sec. 6.1.2): STANDARD, MEAN-ONLY and ROBUST on the 2D point system.
 #   python experiments/table2.py                                   # env=point2d, local GP, 25 trials
 #   python experiments/table2.py env=point2d_authors experiment.trials=5 experiment.time_limit=30
-#   python experiments/table2.py model=analytic                    # the true model (a reference)
+#   python experiments/table2.py models=analytic                   # the true model (a reference)
 defaults:
   - env: point2d                             # beliefjax/conf/env
-  - model: gp                                # experiments/conf/model
+  - models: gp                               # experiments/conf/models: transition model + classifier
   - planner@planners.standard: standard      # beliefjax/conf/planner, one node per algorithm
   - planner@planners.mean_only: mean_only
   - planner@planners.robust: robust
@@ -13,4 +13,4 @@ defaults:
 
 # experiments/table2.py adds the package's configs (beliefjax/conf) to Hydra's search path.
 
-out: runs/table2/${env.name}_${model.kind}
+out: runs/table2/${env.name}_${models.kind}
