@@ -201,6 +201,13 @@ def baseline_bnn(model, params, parts, acts, limit: int, ensemble: bool):
     return (time.perf_counter() - t0) / (n * m), n * m
 
 
+def best_of(repeats: int, fn, *args, **kwargs):
+    """The fastest of ``repeats`` runs (seconds per particle-step, particle-steps): on a shared machine
+    the minimum is the least disturbed measurement, as for the jitted call."""
+    runs = [fn(*args, **kwargs) for _ in range(max(1, repeats))]
+    return min(runs, key=lambda r: r[0])
+
+
 # --------------------------------------------------------------------------------------------------
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -221,7 +228,7 @@ def main(argv=None) -> int:
     ap.add_argument("--ensemble-checkpoint", default=None)
     ap.add_argument("--baseline-particles", type=int, default=2000, help="particle-steps of the per-particle loop")
     ap.add_argument("--baseline-beliefs", type=int, default=100, help="beliefs of the per-belief loops")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=3, help="timed runs of each side; the fastest is reported")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=None, help="write the results as JSON here")
     args = ap.parse_args(argv)
@@ -294,9 +301,9 @@ def main(argv=None) -> int:
             mdl = gp.with_neighbor_mode(mode)
             t, c, times = time_jax(mdl, gp_params, parts, acts, args.repeats)
             if mode == "mean":
-                per, n = baseline_gp_mean(npgp, parts, acts, args.baseline_beliefs)
+                per, n = best_of(args.repeats, baseline_gp_mean, npgp, parts, acts, args.baseline_beliefs)
             else:
-                per, n = baseline_gp_particle(npgp, parts, acts, args.baseline_particles)
+                per, n = best_of(args.repeats, baseline_gp_particle, npgp, parts, acts, args.baseline_particles)
             report(name, t, c, times, per, n, dict(n_train=n_train, k=gp.k, search=gp.index_spec.kind,
                                                    hyper_mode=gp.hyper_mode))
 
@@ -319,7 +326,8 @@ def main(argv=None) -> int:
             p = models.BNNParams(norm, net, jnp.zeros(2))
             source = "freshly initialised"
         t, c, times = time_jax(mdl, p, parts, acts, args.repeats)
-        per, n = baseline_bnn(mdl, p, parts, acts, args.baseline_beliefs, ensemble=name == "ensemble")
+        per, n = best_of(args.repeats, baseline_bnn, mdl, p, parts, acts, args.baseline_beliefs,
+                         ensemble=name == "ensemble")
         report(name, t, c, times, per, n, dict(hidden=list(mdl.hidden), weights=source))
 
     if args.out:

@@ -23,8 +23,7 @@ import numpy as np
 from flax import struct
 
 from beliefjax.models.base import TransitionModel
-from beliefjax.models.common import ModelInputError, Normalizer, check_batch, holdout_split
-from beliefjax.models.gp import as_config
+from beliefjax.models.common import ModelInputError, Normalizer, as_config, check_batch, holdout_split
 from beliefjax.models.training import MLP, TrainConfig, dropout_seed
 from beliefjax.models.training import fit as train_fit
 from beliefjax.types import TransitionBatch

@@ -20,8 +20,7 @@ import optax
 from flax import struct
 
 from beliefjax.models.base import ValidityModel
-from beliefjax.models.common import ModelInputError, Normalizer, check_batch, holdout_split
-from beliefjax.models.gp import as_config
+from beliefjax.models.common import ModelInputError, Normalizer, as_config, check_batch, holdout_split
 from beliefjax.models.training import MLP, TrainConfig
 from beliefjax.models.training import fit as train_fit
 from beliefjax.types import TransitionBatch

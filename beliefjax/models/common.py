@@ -18,6 +18,22 @@ class ModelInputError(ValueError):
     """Training data or a query that a model cannot use; the message names the field and the problem."""
 
 
+def as_config(cfg: Any, cls: type, what: str):
+    """A config dataclass from None (defaults), an instance, or a dict (unknown fields are an error;
+    a ``type`` entry, as the train CLI's model group carries, is ignored)."""
+    if cfg is None:
+        return cls()
+    if isinstance(cfg, cls):
+        return cfg
+    d = dict(cfg)
+    d.pop("type", None)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(d) - names)
+    if unknown:
+        raise ModelInputError(f"{what}: unknown config field(s) {unknown}; known: {sorted(names)}")
+    return cls(**d)
+
+
 def as_numpy_batch(batch: TransitionBatch) -> TransitionBatch:
     return TransitionBatch(**{f.name: np.asarray(getattr(batch, f.name)) for f in dataclasses.fields(batch)})
 
@@ -53,15 +69,6 @@ def check_batch(batch: TransitionBatch, what: str, *, state_dim: int | None = No
             raise ModelInputError(f"{what}: {int(bad.sum())} of {n} rows have NaN or inf in field {name!r} "
                                   f"(first at row {int(np.argmax(bad))})")
     return b
-
-
-def check_query(x: Any, u: Any, state_dim: int, action_dim: int, what: str) -> None:
-    """Shape check of a query (host side, before tracing)."""
-    xs, us = np.shape(x), np.shape(u)
-    if len(xs) < 1 or xs[-1] != state_dim:
-        raise ModelInputError(f"{what}: state x has shape {xs}, the model expects (..., {state_dim})")
-    if len(us) < 1 or us[-1] != action_dim:
-        raise ModelInputError(f"{what}: action u has shape {us}, the model expects (..., {action_dim})")
 
 
 def holdout_split(batch: TransitionBatch, fraction: float, seed: int) -> tuple[TransitionBatch, TransitionBatch]:

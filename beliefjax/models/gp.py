@@ -36,7 +36,7 @@ from flax import struct
 from jax.scipy.linalg import cho_solve, solve_triangular
 
 from beliefjax.models.base import TransitionModel
-from beliefjax.models.common import ModelInputError, Normalizer, check_batch, row_map
+from beliefjax.models.common import ModelInputError, Normalizer, as_config, check_batch, row_map
 from beliefjax.models.knn import IndexSpec, NeighborIndex, build_index, knn
 from beliefjax.types import TransitionBatch
 
@@ -419,20 +419,6 @@ def _neighborhoods(model: LocalGP, params: GPParams, centers: np.ndarray, chunk:
     return jnp.concatenate(Xs), jnp.concatenate(Ys)
 
 
-def as_config(cfg: GPConfig | dict | None, cls=GPConfig, what: str = "gp"):
-    if cfg is None:
-        return cls()
-    if isinstance(cfg, cls):
-        return cfg
-    d = dict(cfg)
-    d.pop("type", None)
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(d) - names)
-    if unknown:
-        raise ModelInputError(f"{what}: unknown config field(s) {unknown}; known: {sorted(names)}")
-    return cls(**d)
-
-
 def fit_gp(batch: TransitionBatch, cfg: GPConfig | dict | None = None, *, key: jax.Array,
            progress: bool = True) -> tuple[LocalGP, GPParams, dict[str, Any]]:
     """Build a local GP from transitions and fit its hyperparameters.
@@ -440,7 +426,7 @@ def fit_gp(batch: TransitionBatch, cfg: GPConfig | dict | None = None, *, key: j
     batch: a ``TransitionBatch`` (numpy or jax arrays) of N >= k transitions. Returns
     ``(model, params, info)``; info holds the marginal likelihoods before and after fitting and timings.
     """
-    cfg = as_config(cfg)
+    cfg = as_config(cfg, GPConfig, "gp")
     b = check_batch(batch, "gp")
     if not cfg.use_failed:
         keep = ~b.failed

@@ -8,8 +8,8 @@ Two searches behind one call, ``knn(spec, index, queries, k)``:
 - ``grid``: the normalised inputs are cut into cells (uniform cells along continuous dimensions; one
   cell per value along dimensions that take few, well-separated values, such as a discrete action);
   the points are sorted by cell. A query scans the cells within ``ring`` cells of its own and keeps the
-  top k. The result is exact when k candidates were found, no scanned cell held more than ``cap``
-  points, and the k-th distance is no larger than the distance from the query to the edge of the
+  top k. The result is exact when k candidates were found, no scanned range of cells held more points
+  than its slot capacity, and the k-th distance is no larger than the distance from the query to the edge of the
   scanned block (every point outside lies farther). Queries that fail the check are searched again
   with one more ring, and so on for ``levels`` rings, then by brute force: the answer is always the
   exact k nearest neighbours. Fast on a CPU, where brute force over millions of points dominates.
