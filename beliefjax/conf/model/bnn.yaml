@@ -4,7 +4,7 @@ hidden: [200, 200]
 dropout: 0.05
 num_moment_samples: 64
 use_failed: true
-calibrate: true           # fit the noise-variance factor on the validation rows (docs/models.md)
+calibrate: null           # null: fit the noise-variance factor on validation rows for MC-dropout only (docs/models.md)
 train:
   batch_size: 512
   learning_rate: 0.001

@@ -3,7 +3,7 @@ type: ensemble
 hidden: [200, 200]
 members: 5
 use_failed: true
-calibrate: true           # fit the noise-variance factor on the validation rows (docs/models.md)
+calibrate: null           # null: fit the noise-variance factor on validation rows for MC-dropout only (docs/models.md)
 train:
   batch_size: 512
   learning_rate: 0.001
