@@ -162,7 +162,8 @@ def plan(model: BeliefModel, env: Env, belief: Belief, config: PlannerConfig, *,
         bar.set_postfix(nodes=int(s[1]), best=f"{s[2]:.3f}", refresh=False)
         return s
 
-    # The root itself may already satisfy the goal test.
+    # The root itself may already satisfy the goal test. ``s`` is the last summary read from the
+    # device; between reads the loop decides on it as it was.
     s = check(t0)
     while True:
         if s[3]:
@@ -181,8 +182,6 @@ def plan(model: BeliefModel, env: Env, belief: Belief, config: PlannerConfig, *,
         calls += 1
         if calls % config.sync_every == 0:
             s = check(time.monotonic())
-        else:
-            s = np.array([0, 0, 0, 0, s[4], 0])  # no device read: keep the last known solution count
     s = check(time.monotonic())
     wall = time.monotonic() - t0
     bar.close()
