@@ -48,6 +48,15 @@ def test_batched_expansion_finds_path():
     assert res.expansions > res.iterations  # several pairs per step
 
 
+def test_continuous_actions_and_several_steps_per_call():
+    env = beliefjax.make("point2d", corridors=[], continuous=True)
+    res, cfg, params = _plan(env, stop_at_first_solution=True, num_candidates=8, batch=2, iterations_per_call=3)
+    assert res.solved and res.iterations % 3 == 0
+    acts = np.asarray(res.actions)
+    assert np.all(np.abs(acts) <= 1.0) and len(np.unique(acts.round(4), axis=0)) > 8  # sampled, not the grid
+    assert np.linalg.norm(res.means[-1] - np.asarray(env.goal(params).center)) < 0.08
+
+
 def test_robust_path_respects_delta_and_kappa():
     # Goal in the top corridor {low noise, high p_valid}: the straight way crosses the corridors of
     # per-step success 0.97 (pruned by delta = 0.99) and of high noise (pruned by kappa).
