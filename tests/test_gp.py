@@ -206,3 +206,21 @@ def test_bad_input():
 
 def test_hyper_template_roundtrip_fields():
     assert GPHyper.template().log_ls is None
+
+
+def test_marginal_likelihood_and_gradient_equal_sklearn(x64):
+    """The fit's objective and its hand-written gradient against scikit-learn's exact float64 LML."""
+    from beliefjax.models.gp import log_marginal_likelihood
+
+    rng = np.random.default_rng(7)
+    X = rng.normal(size=(40, 3))
+    y = np.sin(X @ np.array([1.0, -0.5, 0.3])) + 0.1 * rng.normal(size=40)
+    log_ls, log_sf2, log_sn2 = np.log([0.7, 1.3, 2.0]), np.log(0.8), np.log(0.05)
+    val, grads = jax.value_and_grad(log_marginal_likelihood, argnums=(0, 1, 2))(
+        jnp.asarray(log_ls), jnp.asarray(log_sf2), jnp.asarray(log_sn2), jnp.asarray(X), jnp.asarray(y), 1e-6)
+    kern = ConstantKernel(0.8) * RBF(np.exp(log_ls)) + WhiteKernel(0.05)
+    gpr = GaussianProcessRegressor(kern, alpha=1e-6, optimizer=None).fit(X, y)
+    ref, ref_grad = gpr.log_marginal_likelihood(gpr.kernel_.theta, eval_gradient=True)  # theta: sf2, ls..., sn2
+    np.testing.assert_allclose(float(val), ref, rtol=1e-9)
+    ours = np.concatenate([[float(grads[1])], np.asarray(grads[0]), [float(grads[2])]])
+    np.testing.assert_allclose(ours, ref_grad, rtol=1e-6, atol=1e-9)

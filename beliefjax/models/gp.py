@@ -23,7 +23,9 @@ in bounded chunks.
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
+import functools
 import math
 import time
 from typing import Any, ClassVar
@@ -67,8 +69,8 @@ class GPConfig:
     neighbor_mode: str = "particle"
     search: str = "grid"
     fit_neighborhoods: int = 256
-    fit_steps: int = 300
-    anchor_steps: int = 50
+    fit_steps: int = 100
+    anchor_steps: int = 10
     anchor_chunk: int = 500
     learning_rate: float = 0.05
     anchor_learning_rate: float = 0.1
@@ -158,17 +160,26 @@ def se_kernel(log_ls: jax.Array, log_sf2: jax.Array, a: jax.Array, b: jax.Array)
     return jnp.exp(log_sf2 - 0.5 * jnp.maximum(d2, 0.0))
 
 
-def tri_inv(L: jax.Array) -> jax.Array:
+def tri_inv(L: jax.Array, leaf: int = 7) -> jax.Array:
     """Inverse of a lower-triangular L (..., k, k) by 2x2 block recursion (matrix products only).
 
     XLA's CPU triangular solve is slow with many right-hand sides (about 10x a Cholesky for k = 100);
-    the block recursion runs at matrix-product speed, on the CPU and on the GPU.
+    the block recursion runs at matrix-product speed, on the CPU and on the GPU. Blocks of at most
+    ``leaf`` rows are inverted by forward substitution written out row by row (elementwise work that
+    XLA fuses), which keeps the program small: compiling the fit's optimiser took twice as long with
+    the recursion carried down to single entries.
     """
     n = L.shape[-1]
-    if n == 1:
-        return 1.0 / L
+    if n <= leaf:
+        rows: list[jax.Array] = []
+        for i in range(n):
+            r = jnp.zeros(L.shape[:-1], L.dtype).at[..., i].set(1.0)
+            for j in range(i):
+                r = r - L[..., i, j, None] * rows[j]
+            rows.append(r / L[..., i, i, None])
+        return jnp.stack(rows, axis=-2)
     h = n // 2
-    a_inv, d_inv = tri_inv(L[..., :h, :h]), tri_inv(L[..., h:, h:])
+    a_inv, d_inv = tri_inv(L[..., :h, :h], leaf), tri_inv(L[..., h:, h:], leaf)
     low = -(d_inv @ L[..., h:, :h]) @ a_inv
     top = jnp.concatenate([a_inv, jnp.zeros(a_inv.shape[:-1] + (n - h,), L.dtype)], axis=-1)
     return jnp.concatenate([top, jnp.concatenate([low, d_inv], axis=-1)], axis=-2)
@@ -386,12 +397,15 @@ _optimize = jax.jit(optimize_hyper, static_argnames=("steps", "learning_rate", "
 
 
 def _optimize_anchor_chunk(h0, X, Y, prior, *, steps, learning_rate, jitter, min_noise_var, prior_std):
+    """Per-anchor fits of one chunk: ``(h, lml_start, lml_end, lml_at_h0)``, one entry per anchor."""
+
     def one(x, y):
         # Start each anchor from the global fit with its noise set to the spread of its neighbours'
         # targets (the mean is nearly constant over a neighbourhood): far fewer steps are needed.
         start = h0.replace(log_sn2=jnp.log(jnp.clip(jnp.var(y, axis=0), min_noise_var, 10.0)))
-        return optimize_hyper(start, x[None], y[None], steps=steps, learning_rate=learning_rate, jitter=jitter,
-                              min_noise_var=min_noise_var, prior_std=prior_std, prior_mean=prior)
+        h, l0, l1 = optimize_hyper(start, x[None], y[None], steps=steps, learning_rate=learning_rate, jitter=jitter,
+                                   min_noise_var=min_noise_var, prior_std=prior_std, prior_mean=prior)
+        return h, l0, l1, neighborhood_lml(h0, x, y, jitter)
 
     return jax.vmap(one)(X, Y)
 
@@ -400,14 +414,23 @@ _optimize_anchors = jax.jit(_optimize_anchor_chunk, static_argnames=("steps", "l
                                                                       "min_noise_var", "prior_std"))
 
 
+@functools.partial(jax.jit, static_argnums=(0, 1))
+def _gather_neighbors(spec: IndexSpec, k: int, index: NeighborIndex, targets: jax.Array, z: jax.Array):
+    pos = knn(spec, index, z, k)[1]
+    return index.points[pos], targets[pos]
+
+
 def _neighborhoods(model: LocalGP, params: GPParams, centers: np.ndarray, chunk: int = 2048):
-    """(R, k, d) inputs and (R, k, n) targets of the k nearest neighbours of each centre."""
-    find = jax.jit(lambda p, z: knn(model.index_spec, p.index, z, model.k)[1])
+    """(R, k, d) inputs and (R, k, n) targets of the k nearest neighbours of each centre.
+
+    One jitted search (cached on the index's static spec and k) for every call of a fit.
+    """
     Xs, Ys = [], []
     for i in range(0, len(centers), chunk):
-        pos = find(params, jnp.asarray(centers[i:i + chunk]))
-        Xs.append(params.index.points[pos])
-        Ys.append(params.targets[pos])
+        X, Y = _gather_neighbors(model.index_spec, model.k, params.index, params.targets,
+                                 jnp.asarray(centers[i:i + chunk]))
+        Xs.append(X)
+        Ys.append(Y)
     return jnp.concatenate(Xs), jnp.concatenate(Ys)
 
 
@@ -449,6 +472,17 @@ def fit_gp(batch: TransitionBatch, cfg: GPConfig | dict | None = None, *, key: j
     rng = np.random.default_rng(int(jax.random.randint(k_fit, (), 0, 2**31 - 1)))
     centers = z[rng.choice(n_rows, size=min(cfg.fit_neighborhoods, n_rows), replace=False)]
     t1 = time.monotonic()
+    if cfg.hyper_mode == "anchors":
+        # Compile the per-anchor program on a second thread while the global fit compiles and runs:
+        # XLA compiles on one core, and the two programs are about a third of the fit on a 2-core CPU.
+        chunk = min(cfg.anchor_chunk, n_rows, cfg.num_anchors)
+        pool = concurrent.futures.ThreadPoolExecutor(1)
+        shapes = (jax.ShapeDtypeStruct((chunk, cfg.k, d), dtype), jax.ShapeDtypeStruct((chunk, cfg.k, n), dtype))
+        anchor_program = pool.submit(
+            lambda: _optimize_anchors.lower(h0, *shapes, h0, steps=cfg.anchor_steps,
+                                            learning_rate=cfg.anchor_learning_rate, jitter=cfg.jitter,
+                                            min_noise_var=cfg.min_noise_var,
+                                            prior_std=cfg.anchor_prior_std).compile())
     X, Y = _neighborhoods(model, params, centers)
     hg, lml0, lml1 = _optimize(h0, X, Y, steps=cfg.fit_steps, learning_rate=cfg.learning_rate, jitter=cfg.jitter,
                                min_noise_var=cfg.min_noise_var, prior_std=0.0)
@@ -465,24 +499,26 @@ def fit_gp(batch: TransitionBatch, cfg: GPConfig | dict | None = None, *, key: j
         a_spec, a_index = build_index(z[a_rows], 1, kind=cfg.search, cell_quantile=0.99,
                                       query_block=cfg.query_block)
         a_z = np.asarray(a_index.points)
+        compiled = anchor_program.result()
         hs, before, after, at_global = [], [], [], []
-        global_lml = jax.jit(lambda X, Y: jax.vmap(lambda x, y: neighborhood_lml(hg, x, y, cfg.jitter))(X, Y))
         from tqdm.auto import tqdm
 
         bar = tqdm(total=len(a_z), desc="gp anchors", unit="anchor", disable=not progress, dynamic_ncols=True)
-        for i in range(0, len(a_z), cfg.anchor_chunk):
-            Xa, Ya = _neighborhoods(model, params, a_z[i:i + cfg.anchor_chunk])
-            h, l0, l1 = _optimize_anchors(hg, Xa, Ya, hg, steps=cfg.anchor_steps,
-                                          learning_rate=cfg.anchor_learning_rate,
-                                          jitter=cfg.jitter, min_noise_var=cfg.min_noise_var,
-                                          prior_std=cfg.anchor_prior_std)
-            hs.append(h)
-            before.append(np.asarray(l0))
-            at_global.append(np.asarray(global_lml(Xa, Ya)))
-            after.append(np.asarray(l1))
-            bar.update(len(Xa))
+        for i in range(0, len(a_z), chunk):
+            rows = a_z[i:i + chunk]
+            n_real = len(rows)
+            if n_real < chunk:  # pad the last chunk: one compiled program for every chunk
+                rows = np.concatenate([rows, np.repeat(rows[:1], chunk - n_real, axis=0)])
+            Xa, Ya = _neighborhoods(model, params, rows)
+            h, l0, l1, lg = compiled(hg, Xa, Ya, hg)
+            hs.append(jax.tree.map(lambda a, n=n_real: a[:n], h))
+            before.append(np.asarray(l0)[:n_real])
+            at_global.append(np.asarray(lg)[:n_real])
+            after.append(np.asarray(l1)[:n_real])
+            bar.update(n_real)
             bar.set_postfix(lml=f"{np.mean(np.concatenate(after)):.3f}")
         bar.close()
+        pool.shutdown()
         h_all = jax.tree.map(lambda *a: jnp.concatenate(a), *hs)
         params = params.replace(hyper=h_all, anchor_index=a_index)
         model = dataclasses.replace(model, hyper_mode="anchors", anchor_spec=a_spec)
