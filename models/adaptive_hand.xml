@@ -93,12 +93,17 @@
 
     <!-- The object (their cylinder: radius 18 mm, 90 mm long, 0.1 kg), placed where their world
          reset puts it, 118 mm in front of the origin. Planar slides, a spin about its axis, and a
-         slide out of the plane along which it falls when the grip is lost. -->
+         slide out of the plane along which it falls when the grip is lost. The spin is damped
+         (0.1 N m s/rad; their cylinder resists spinning with an inertia of 0.1 kg m^2, 6,000 times
+         a solid one's; nothing observes the spin): a fast, hard squeeze drives the distal joints
+         to their limit around the object, and with the spin nearly free (1e-3) a 1e-7 m offset of
+         the object grew to 6e-3 (peak 0.5) in qpos, 7.5e-5 with the damping. The open-loop arc
+         stays within 0.5 mm; the sparse roll-ins of the object between the fingers go (docs/hand.md). -->
     <body name="object" pos="0 0.118 0">
       <joint name="obj_x" type="slide" axis="1 0 0" damping="0.02" armature="0" range="-0.2 0.2"/>
       <joint name="obj_y" type="slide" axis="0 1 0" damping="0.02" armature="0" range="-0.2 0.12"/>
       <joint name="obj_z" type="slide" axis="0 0 1" damping="0.02" armature="0" range="-0.15 0.05"/>
-      <joint name="obj_spin" type="hinge" axis="0 0 1" damping="1e-3" armature="1e-5"/>
+      <joint name="obj_spin" type="hinge" axis="0 0 1" damping="0.1" armature="1e-5"/>
       <geom name="object" type="capsule" size="0.018 0.027" mass="0.1" group="3" rgba="0.2 0.4 0.8 0.3"/>
       <geom name="object_visual" class="visual" type="cylinder" size="0.018 0.045" rgba="0.2 0.6 0.3 1"/>
       <geom name="object_mark" class="visual" type="box" pos="0.009 0 0.0451" size="0.007 0.0015 0.0002"

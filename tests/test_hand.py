@@ -302,6 +302,49 @@ def test_mjx_matches_native_on_fast_close_open_and_drop(hand):
     np.testing.assert_allclose(a, b, atol=QPOS_TOL)
 
 
+def test_fast_hard_squeeze_is_not_chaotic(hand):
+    """Both servos close to 0.5 or 0.7 within 0.1 s: the distal joints strike their limit around the
+    object. With the object's spin damped, a 1e-7 m offset of the object changes no qpos by more than
+    1e-4 (with the spin nearly free it was amplified to 6e-3, more than float32 MJX can follow)."""
+    from experiments.hand.fidelity import fast_close_open
+
+    env, _ = hand
+    m, lay = env.mj_model, env.layout
+    for peak in (0.5, 0.7):
+        ctrl = fast_close_open(lay, m.nu, peak)[:200]  # closing, holding and opening; then it falls
+        runs = []
+        for offset in (0.0, 1e-7):
+            d = mujoco.MjData(m)
+            d.qpos[lay.obj_qadr[0]] += offset
+            q = []
+            for c in ctrl:
+                d.ctrl[:] = c
+                mujoco.mj_step(m, d)
+                q.append(d.qpos.copy())
+            runs.append(np.array(q))
+        assert np.abs(runs[0] - runs[1]).max() < 1e-4, peak
+
+
+def test_their_rollouts_decode_actions_from_loads(tmp_path):
+    """experiments/hand/their_rollouts.py reads the action of each row from the change of the loads
+    (200 x command, their step 0.00015) and skips rows whose loads did not move by a whole step."""
+    import pickle
+
+    from experiments.hand.their_rollouts import load_rollouts, motion_per_action
+
+    rows = [(0.0, 118.0, 16.0, 16.0), (0.3, 117.9, 16.03, 15.97), (0.6, 117.8, 16.06, 15.94),
+            (0.61, 117.78, 16.09, 15.97), (0.61, 117.78, 16.09, 15.97)]
+    run = np.concatenate([np.array(rows), np.zeros((len(rows), 4))], axis=1)
+    with open(tmp_path / "x_goal0_run0_plan.pkl", "wb") as f:
+        pickle.dump([run, np.zeros((3, 4))], f, protocol=2)
+    runs = load_rollouts([str(tmp_path)])
+    assert len(runs) == 1  # the (3, 4) array is not a rollout
+    mo = motion_per_action(runs)
+    assert sorted(mo) == [(1, -1), (1, 1)]
+    np.testing.assert_allclose(mo[(1, -1)], [[0.3, -0.1], [0.3, -0.1]], atol=1e-9)
+    np.testing.assert_allclose(mo[(1, 1)], [[0.01, -0.02]], atol=1e-9)
+
+
 def test_native_flags_unstable_steps(hand, tmp_path, monkeypatch):
     """A timestep far too long for this model makes grasps blow up; MuJoCo resets those, and the
     native backend must report them instead of passing the reset state on."""

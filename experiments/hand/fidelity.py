@@ -3,6 +3,7 @@
 
     python experiments/hand/fidelity.py --out docs/hand_fidelity.png            # native MuJoCo, ~2 min
     python experiments/hand/fidelity.py --mjx --out docs/hand_fidelity.png      # + MJX = native (slow on CPU)
+    python experiments/hand/fidelity.py --hand model_file=variant.xml --out /tmp/variant.png   # another model
 
 The authors' numbers come from their public code and results (github.com/avishais/
 gazebo_adaptive_hand_simulator, github.com/andrewkimmel/beliefspaceplanning): the start grasp and the
@@ -32,6 +33,9 @@ THEIR_UPPER = np.array([(-80, 82), (-60, 108), (-40, 124), (-20, 133), (0, 137),
 THEIR_ARC = np.array([(17.8, 116.5), (38.8, 109.7), (54.9, 99.7), (68.3, 87.9), (77.9, 74.6)])  # (1, -1) repeated
 THEIR_STEP = 0.00015  # their servo step, command units
 THEIR_MM_PER_STEP = 0.36  # their object motion per step
+# slope of y against c1 + c2 over the states of their rollouts near |x| = 35, 50, 65 mm
+# (experiments/hand/their_rollouts.py)
+THEIR_SQUEEZE = {35: -66.0, 50: -85.0, 65: -75.0}
 
 
 def _arch_depth(xy: np.ndarray, at: float, half_width: float = 2.5, pct: float = 1.0) -> tuple[float, float, int]:
@@ -93,7 +97,7 @@ def fast_close_open(lay: L.Layout, nu: int, peak: float) -> np.ndarray:
 
 
 def mjx_vs_native(env) -> dict:
-    """Max |qpos| difference MJX - native over ``fast_close_open`` with peaks 0.3 and 0.7 (the top of
+    """Max |qpos| difference MJX - native over ``fast_close_open`` with peaks 0.3, 0.5 and 0.7 (the top of
     the valid command range), and over a grasp after which both servos open within 0.08 s (a drop).
     Also the difference without the object's spin angle (a symmetric, unobserved degree of freedom)."""
     import jax
@@ -102,7 +106,7 @@ def mjx_vs_native(env) -> dict:
     from mujoco import mjx
 
     m, lay = env.mj_model, env.layout
-    runs = {f"close_open{peak}": fast_close_open(lay, m.nu, peak) for peak in (0.3, 0.7)}
+    runs = {f"close_open{peak}": fast_close_open(lay, m.nu, peak) for peak in (0.3, 0.5, 0.7)}
     g = L.grasp_schedule(np, lay, np.array([0.08, 0.08]), *env.config.grasp_steps)
     op = np.tile(g[-1], (800 - len(g), 1))
     op[:40, :2] = (0.08 * (1 - np.arange(1, 41) / 40))[:, None]
@@ -135,8 +139,9 @@ def mjx_vs_native(env) -> dict:
     return out
 
 
-def measure(episodes: int = 48, length: int = 600, max_hold: int = 20, seed: int = 0, with_mjx: bool = False):
-    env = make_hand()
+def measure(episodes: int = 48, length: int = 600, max_hold: int = 20, seed: int = 0, with_mjx: bool = False,
+            hand: dict | None = None):
+    env = make_hand(**(hand or {}))
     params = env.default_params()
     p = params.task(np)
     res: dict = {}
@@ -164,6 +169,15 @@ def measure(episodes: int = 48, length: int = 600, max_hold: int = 20, seed: int
     # 2 and 6. the arch and the drops under random actions
     x, u, failed, xn = random_episodes(env, params, episodes, length, max_hold, seed)
     res["held"], res["failed_from"], res["failed_u"] = x[~failed, :2], x[failed, :2], u[failed]
+    # the squeeze response: slope of y against the command sum over the held states near |x| = 50, the
+    # command read from the measured loads (tension = gain c - 0.07 L: c within 0.01 of load / gain)
+    gain = env.mj_model.actuator_gainprm[list(env.layout.servo_ids), 0]
+    res["squeeze"] = {}
+    for at in THEIR_SQUEEZE:
+        s = (np.abs(np.abs(x[:, 0]) - at) < 2.5) & ~failed
+        csum = (x[s, 2:4] / gain).sum(1)
+        res["squeeze"][at] = (float(np.polyfit(csum, x[s, 1], 1)[0]) if s.sum() > 10 and csum.std() > 0.005 else np.nan,
+                              int(s.sum()))
     res["episode_steps"] = len(x) / max(failed.sum(), 1)
     res["episodes"] = episodes
     res["transitions"] = len(x)
@@ -196,8 +210,15 @@ def table(res: dict) -> list[tuple[str, str, str, str]]:
     single = np.mean([abs(mo[g][0]) for g in ((1, 0), (0, -1), (-1, 0), (0, 1))])
     rows.append(("3 single servo / (1,-1)", "~0.5", "~0.5", f"{single / side:.2f}"))
     both = np.mean([np.hypot(*mo[g]) for g in ((1, 1), (-1, -1))])
-    rows.append(("3 (1,1), (-1,-1) / (1,-1)", "~0.1", "~0.1",
-                 f"{both / side:.3f} (dy {mo[(1, 1)][1]:+.4f}, {mo[(-1, -1)][1]:+.4f})"))
+    ratio_ok = 0.05 <= both / side <= 0.2  # within a factor 2 of the goal
+    rows.append(("3 (1,1), (-1,-1) / (1,-1)", "~0.1", "~0.1 (their rollouts: 0.066, 0.057)",
+                 f"{both / side:.3f} (dy {mo[(1, 1)][1]:+.4f}, {mo[(-1, -1)][1]:+.4f}) {'ok' if ratio_ok else 'MISS'}"))
+    sq = res["squeeze"]
+    sq_ok = all(0.5 <= sq[at][0] / THEIR_SQUEEZE[at] <= 2 for at in THEIR_SQUEEZE)  # each within a factor 2
+    rows.append(("3 squeeze: dy / d(c1 + c2) at |x| = 35, 50, 65", "as theirs (x 1/2..2)",
+                 ", ".join(f"{THEIR_SQUEEZE[at]:.0f}" for at in THEIR_SQUEEZE) + " mm per unit (their rollouts)",
+                 ", ".join(f"{sq[at][0]:.0f}" for at in THEIR_SQUEEZE) + " mm per unit (n = "
+                 + ", ".join(str(sq[at][1]) for at in THEIR_SQUEEZE) + f") {'ok' if sq_ok else 'MISS'}"))
     toward_palm = sum(mo[g][1] < 0 for g in mo)
     rows.append(("3 drift toward the palm (dy < 0)", "every action", "every action", f"{toward_palm} of 8 actions"))
     dmax = res["arc_dist"].max()
@@ -205,7 +226,7 @@ def table(res: dict) -> list[tuple[str, str, str, str]]:
                  f"{dmax:.1f} ({', '.join(f'{v:.1f}' for v in res['arc_dist'])}) {'ok' if dmax <= 10 else 'MISS'}"))
     if "mjx" in res:
         mj = res["mjx"]
-        for name in ("close_open0.3", "close_open0.7", "grasp_drop"):
+        for name in ("close_open0.3", "close_open0.5", "close_open0.7", "grasp_drop"):
             rows.append((f"5 MJX - native qpos, max: {name}", "<= 1e-3", "-",
                          f"{mj[name]:.1e} (without the spin {mj[name + '_no_spin']:.1e}) "
                          f"{'ok' if mj[name] <= 1e-3 else 'MISS'}"))
@@ -254,9 +275,20 @@ def main(argv=None) -> int:
     ap.add_argument("--max-hold", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--mjx", action="store_true", help="also compare MJX with native MuJoCo (slow on a CPU)")
+    ap.add_argument("--hand", action="append", default=[], metavar="KEY=VALUE",
+                    help="a HandConfig override, e.g. model_file=/path/to/variant.xml or object_radius=9.6")
     ap.add_argument("--out", default="docs/hand_fidelity.png")
     args = ap.parse_args(argv)
-    _, res = measure(args.episodes, args.length, args.max_hold, args.seed, args.mjx)
+    hand = {}
+    for kv in args.hand:
+        key, sep, value = kv.partition("=")
+        if not sep:
+            ap.error(f"--hand {kv!r}: expected KEY=VALUE")
+        try:
+            hand[key] = float(value) if key != "model_file" else value
+        except ValueError:
+            ap.error(f"--hand {kv!r}: {key} needs a number")
+    _, res = measure(args.episodes, args.length, args.max_hold, args.seed, args.mjx, hand)
     rows = table(res)
     w = [max(len(r[i]) for r in rows) for i in range(3)]
     print(f"{'target':<{w[0]}} | {'goal':<{w[1]}} | {'authors':<{w[2]}} | ours")
