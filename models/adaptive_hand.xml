@@ -16,8 +16,9 @@
   object a capsule of the cylinder's radius standing on the plane. Contacts are explicit pairs.
 
   Scale: the authors' numbers in Gazebo units times 0.1 (springs 7 and 14 -> 0.7 and 1.4 N m/rad,
-  tendon force 200 x command -> 20 N m x command); ratios as theirs. The hand env may change the
-  object's radius (HandConfig.object_radius) after loading.
+  tendon force 200 x command -> 20 N m x command); ratios as theirs. The hand env sets the
+  object's radius (HandConfig.object_radius) and the distal moment arm of the tendons
+  (HandConfig.distal_tendon_ratio, default 0.5 as here) after loading.
 -->
 <mujoco model="adaptive_hand_t42">
   <compiler angle="radian" autolimits="true"/>

@@ -87,6 +87,10 @@ def test_mjcf_loads_in_mjx_with_capsule_contacts(hand):
     # the object's radius is a config value
     small = make_hand(object_radius=9.6).mj_model
     assert small.geom_size[small.geom("object").id, 0] == pytest.approx(0.0096)
+    # so is the distal joint's moment arm on the tendon (theirs 0.5), in the model and in the layout
+    share = make_hand(distal_tendon_ratio=0.8)
+    assert np.allclose(share.mj_model.wrap_prm[:4], [1.0, 0.8, 1.0, 0.8])
+    assert np.allclose(share.layout.ten_qpos[:, share.layout.finger_qadr], [[1.0, 0.8, 0, 0], [0, 0, 1.0, 0.8]])
     # a servo command of 0 is open: the fingers point sideways, away from each other
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
@@ -416,6 +420,9 @@ def test_config_errors_name_the_field():
         beliefjax.make("hand", lamda=0.1)
     with pytest.raises(ValueError, match="substeps"):
         make_hand(substeps=0)
+    for bad in (0.0, -0.5, 3.0, "half"):
+        with pytest.raises(ValueError, match="distal_tendon_ratio"):
+            make_hand(distal_tendon_ratio=bad)
     with pytest.raises(ValueError, match="b0_cov"):
         HandConfig(b0_cov=((1.0, 2.0, 0, 0), (2.0, 1.0, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1)))
     with pytest.raises(FileNotFoundError, match="no_such.xml"):

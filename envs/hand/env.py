@@ -47,6 +47,9 @@ B0_COV = (
 class HandConfig:
     model_file: str = "adaptive_hand.xml"  # a file in models/, or a path
     object_radius: float = 18.0  # mm; the authors' Gazebo cylinder (the paper's text says 19.2 mm diameter)
+    # the distal joint's moment arm on the tendon, the proximal's being 1 (theirs: force distribution [1, 0.5]);
+    # a larger share makes a squeeze draw the object towards the palm (docs/hand.md, "The mechanism, measured")
+    distal_tendon_ratio: float = 0.5
     lam: float = 0.0005  # servo command step of one action (command in [0, 1]; theirs 0.00015)
     servo_noise: float = 0.0001  # std of each servo's executed step (command units)
     substeps: int = 50  # physics steps an action settles for (x timestep 2 ms = 0.1 s)
@@ -82,6 +85,9 @@ class HandConfig:
 
         for name in ("substeps", "close_steps", "settle_steps", "release_steps"):
             positive(name, integer=True)
+        if not isinstance(self.distal_tendon_ratio, (int, float)) or not 0 < self.distal_tendon_ratio <= 2:
+            raise ValueError(f"hand: distal_tendon_ratio = {self.distal_tendon_ratio!r} must be a number in (0, 2] "
+                             "(the distal joint's moment arm on the tendon; the proximal's is 1; theirs 0.5)")
         for name in ("object_radius", "lam", "grasp_target", "load_max", "prox_both", "prox_one", "drop_depth",
                      "goal_radius"):
             positive(name)
@@ -203,6 +209,21 @@ def set_object_radius(m: mujoco.MjModel, radius: float, source: str = "model") -
         m.geom_size[vid, 0] = radius
 
 
+def set_distal_tendon_ratio(m: mujoco.MjModel, ratio: float, source: str = "model") -> None:
+    """Give each servo's tendon the moment arm ``ratio`` on its distal joint (the wrap of the tendon on
+    ``l_dist`` / ``r_dist``)."""
+    for finger in ("l", "r"):
+        tid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, f"{finger}_tendon")
+        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{finger}_dist")
+        if tid < 0 or jid < 0:
+            raise L.ModelError(f"{source}: no tendon {finger}_tendon or joint {finger}_dist")
+        wraps = [w for w in range(m.tendon_adr[tid], m.tendon_adr[tid] + m.tendon_num[tid])
+                 if m.wrap_type[w] == mujoco.mjtWrap.mjWRAP_JOINT and m.wrap_objid[w] == jid]
+        if len(wraps) != 1:
+            raise L.ModelError(f"{source}: tendon {finger}_tendon must wrap joint {finger}_dist once")
+        m.wrap_prm[wraps[0]] = ratio
+
+
 @dataclasses.dataclass(frozen=True)
 class Hand(Env):
     config: HandConfig = HandConfig()
@@ -213,6 +234,7 @@ class Hand(Env):
     def __post_init__(self):
         m = load_model(self.config.model_file)
         set_object_radius(m, self.config.object_radius / 1000.0, source=self.config.model_file)
+        set_distal_tendon_ratio(m, self.config.distal_tendon_ratio, source=self.config.model_file)
         object.__setattr__(self, "mj_model", m)
         object.__setattr__(self, "layout", L.Layout.of(m, source=self.config.model_file))
 
