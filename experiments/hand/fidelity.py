@@ -96,11 +96,15 @@ def fast_close_open(lay: L.Layout, nu: int, peak: float) -> np.ndarray:
     return c
 
 
-def mjx_vs_native(env) -> dict:
+def mjx_vs_native(env, x64: bool = False) -> dict:
     """Max |qpos| difference MJX - native over ``fast_close_open`` with peaks 0.3, 0.5 and 0.7 (the top of
     the valid command range), and over a grasp after which both servos open within 0.08 s (a drop).
-    Also the difference without the object's spin angle (a symmetric, unobserved degree of freedom)."""
+    Also the difference without the object's spin angle (a symmetric, unobserved degree of freedom).
+    ``x64``: MJX in float64 (``jax_enable_x64``, set for the rest of the process): what float32 costs."""
     import jax
+
+    if x64:
+        jax.config.update("jax_enable_x64", True)
     import jax.numpy as jnp
     import mujoco
     from mujoco import mjx
@@ -120,13 +124,16 @@ def mjx_vs_native(env) -> dict:
         def body(d, c):
             d = mjx.step(mx, d.replace(ctrl=c))
             return d, d.qpos
-        return jax.lax.scan(body, mjx.make_data(mx), ctrl)[1]
+        d0 = mjx.make_data(mx)
+        # under x64 a step returns some integer fields as int64: give the carry the step's dtypes
+        d0 = jax.tree.map(lambda a, t: a.astype(t.dtype), d0, jax.eval_shape(lambda d: mjx.step(mx, d), d0))
+        return jax.lax.scan(body, d0, ctrl)[1]
 
     out = {}
     spin = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "obj_spin")
     rest = np.setdiff1d(np.arange(m.nq), [m.jnt_qposadr[spin]])
     for name, ctrl in runs.items():
-        a = np.asarray(run(jnp.asarray(ctrl, jnp.float32)))
+        a = np.asarray(run(jnp.asarray(ctrl, jnp.float64 if x64 else jnp.float32)))
         d, b = mujoco.MjData(m), []
         for c in ctrl:
             d.ctrl[:] = c
@@ -140,7 +147,7 @@ def mjx_vs_native(env) -> dict:
 
 
 def measure(episodes: int = 48, length: int = 600, max_hold: int = 20, seed: int = 0, with_mjx: bool = False,
-            hand: dict | None = None):
+            hand: dict | None = None, x64: bool = False):
     env = make_hand(**(hand or {}))
     params = env.default_params()
     p = params.task(np)
@@ -182,7 +189,8 @@ def measure(episodes: int = 48, length: int = 600, max_hold: int = 20, seed: int
     res["episodes"] = episodes
     res["transitions"] = len(x)
     if with_mjx:
-        res["mjx"] = mjx_vs_native(env)
+        res["mjx"] = mjx_vs_native(env, x64)
+        res["mjx_x64"] = x64
     res["wall_s"] = time.monotonic() - t0
     return env, res
 
@@ -226,8 +234,9 @@ def table(res: dict) -> list[tuple[str, str, str, str]]:
                  f"{dmax:.1f} ({', '.join(f'{v:.1f}' for v in res['arc_dist'])}) {'ok' if dmax <= 10 else 'MISS'}"))
     if "mjx" in res:
         mj = res["mjx"]
+        which = "MJX (float64)" if res.get("mjx_x64") else "MJX"
         for name in ("close_open0.3", "close_open0.5", "close_open0.7", "grasp_drop"):
-            rows.append((f"5 MJX - native qpos, max: {name}", "<= 1e-3", "-",
+            rows.append((f"5 {which} - native qpos, max: {name}", "<= 1e-3", "-",
                          f"{mj[name]:.1e} (without the spin {mj[name + '_no_spin']:.1e}) "
                          f"{'ok' if mj[name] <= 1e-3 else 'MISS'}"))
     ff, fu = res["failed_from"], res["failed_u"]
@@ -275,6 +284,7 @@ def main(argv=None) -> int:
     ap.add_argument("--max-hold", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--mjx", action="store_true", help="also compare MJX with native MuJoCo (slow on a CPU)")
+    ap.add_argument("--x64", action="store_true", help="with --mjx: MJX in float64 (what float32 costs)")
     ap.add_argument("--hand", action="append", default=[], metavar="KEY=VALUE",
                     help="a HandConfig override, e.g. model_file=/path/to/variant.xml or object_radius=9.6")
     ap.add_argument("--out", default="docs/hand_fidelity.png")
@@ -288,7 +298,7 @@ def main(argv=None) -> int:
             hand[key] = float(value) if key != "model_file" else value
         except ValueError:
             ap.error(f"--hand {kv!r}: {key} needs a number")
-    _, res = measure(args.episodes, args.length, args.max_hold, args.seed, args.mjx, hand)
+    _, res = measure(args.episodes, args.length, args.max_hold, args.seed, args.mjx, hand, args.x64)
     rows = table(res)
     w = [max(len(r[i]) for r in rows) for i in range(3)]
     print(f"{'target':<{w[0]}} | {'goal':<{w[1]}} | {'authors':<{w[2]}} | ours")
