@@ -18,7 +18,7 @@
   Scale: the authors' numbers in Gazebo units times 0.1 (springs 7 and 14 -> 0.7 and 1.4 N m/rad,
   tendon force 200 x command -> 20 N m x command); ratios as theirs. The hand env sets the
   object's radius (HandConfig.object_radius) and the distal moment arm of the tendons
-  (HandConfig.distal_tendon_ratio, default 0.5 as here) after loading.
+  (HandConfig.distal_tendon_ratio, default 0.7 as here; theirs 0.5) after loading.
 -->
 <mujoco model="adaptive_hand_t42">
   <compiler angle="radian" autolimits="true"/>
@@ -124,15 +124,16 @@
     <pair geom1="l_prox" geom2="r_dist"/>
   </contact>
 
-  <!-- One tendon per finger over both joints, moment arms 1 : 0.5 (their force distribution). -->
+  <!-- One tendon per finger over both joints, moment arms 1 : 0.7 (their force distribution is 1 : 0.5;
+       0.7 gives their arch's depth, docs/hand.md). -->
   <tendon>
     <fixed name="l_tendon">
       <joint joint="l_prox" coef="1"/>
-      <joint joint="l_dist" coef="0.5"/>
+      <joint joint="l_dist" coef="0.7"/>
     </fixed>
     <fixed name="r_tendon">
       <joint joint="r_prox" coef="1"/>
-      <joint joint="r_dist" coef="0.5"/>
+      <joint joint="r_dist" coef="0.7"/>
     </fixed>
   </tendon>
 

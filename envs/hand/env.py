@@ -34,12 +34,12 @@ from beliefjax.types import Belief
 
 # The start belief fitted to 2,000 native grasps of the default configuration
 # (python experiments/hand/fit_belief.py; docs/hand.md). tests/test_hand.py refits it from fresh grasps.
-B0_MEAN = (0.01927892799, 118.8587325, 1.488066516, 1.487819821)
+B0_MEAN = (0.01917720877, 118.2270782, 1.477842759, 1.477599047)
 B0_COV = (
-    (1.810075062, -0.01773038641, 0.01148598547, -0.01171956842),
-    (-0.01773038641, 1.545240905, -0.0004008708276, -0.0001734600889),
-    (0.01148598547, -0.0004008708276, 0.000175590841, 2.832915452e-05),
-    (-0.01171956842, -0.0001734600889, 2.832915452e-05, 0.0001785778835),
+    (1.859874924, -0.01469063421, 0.01146658904, -0.01170206047),
+    (-0.01469063421, 1.573197971, -0.0007375894444, -0.0005624593537),
+    (0.01146658904, -0.0007375894444, 0.0001725761283, 2.970014491e-05),
+    (-0.01170206047, -0.0005624593537, 2.970014491e-05, 0.0001755028934),
 )
 
 
@@ -48,8 +48,9 @@ class HandConfig:
     model_file: str = "adaptive_hand.xml"  # a file in models/, or a path
     object_radius: float = 18.0  # mm; the authors' Gazebo cylinder (the paper's text says 19.2 mm diameter)
     # the distal joint's moment arm on the tendon, the proximal's being 1 (theirs: force distribution [1, 0.5]);
-    # a larger share makes a squeeze draw the object towards the palm (docs/hand.md, "The mechanism, measured")
-    distal_tendon_ratio: float = 0.5
+    # a larger share makes a squeeze draw the object towards the palm. 0.7, not theirs: the share that gives
+    # their arch's depth at |x| = 50 mm (docs/hand.md, "The distal share as a config value, and its default 0.7")
+    distal_tendon_ratio: float = 0.7
     lam: float = 0.0005  # servo command step of one action (command in [0, 1]; theirs 0.00015)
     servo_noise: float = 0.0001  # std of each servo's executed step (command units)
     substeps: int = 50  # physics steps an action settles for (x timestep 2 ms = 0.1 s)
