@@ -19,8 +19,8 @@ for p in $parts; do
   echo "=== $p $(date -u +%FT%TZ)"
   case $p in
     hand)
-      timed timeout 200 python3 benchmarks/bench_hand_collect.py --backend mjx --transitions 2400000 \
-        --episodes-per-shard 4096 --episode-length 600 --max-hold 20 --baseline-native 60000 \
+      timed timeout ${HAND_LIMIT:-330} python3 benchmarks/bench_hand_collect.py --backend mjx --transitions 2400000 \
+        --episodes-per-shard ${HAND_EPISODES:-8192} --episode-length 600 --max-hold 20 --baseline-native 30000 \
         --out /tmp/hand_mjx --quiet 2>&1 | tee /tmp/res/hand_bench.log
       cp /tmp/hand_mjx/manifest.json /tmp/res/hand_mjx_manifest.json 2>/dev/null
       timed timeout 60 python3 experiments/hand/workspace.py /tmp/hand_mjx --out /tmp/res/hand_workspace_gpu.png 2>&1 \
@@ -28,13 +28,15 @@ for p in $parts; do
       tar czf "$OUT/hand.tgz" -C /tmp/res . ;;
     handmodels)
       # The paper's hand model (MC-dropout BNN 2 x 200) and the classifier on the 2.4 M MJX transitions;
-      # the report on held-out native episodes of another seed (data/hand_s1, carried).
+      # the report on held-out native episodes of another seed, collected here on the host's CPUs.
       mkdir -p /tmp/hm
+      timed timeout 60 python3 -m beliefjax.collect env=hand backend=native transitions=50000 seed=1 max_hold=20 \
+        episode_length=600 episodes_per_shard=256 out=/tmp/hand_s1 progress=false 2>&1 | tail -2
       timed timeout 150 python3 -m beliefjax.train model=bnn data=/tmp/hand_mjx out=/tmp/hm/bnn progress=false \
-        model.train.max_epochs=15 model.train.batch_size=2048 2>&1 | tail -3
+        model.train.max_epochs=${BNN_EPOCHS:-10} model.train.batch_size=4096 2>&1 | tail -3
       timed timeout 100 python3 -m beliefjax.train model=classifier data=/tmp/hand_mjx out=/tmp/hm/classifier \
         progress=false model.train.max_epochs=10 model.train.batch_size=8192 2>&1 | tail -3
-      timed timeout 90 python3 experiments/hand/model_report.py --data data/hand_s1 --models /tmp/hm/bnn \
+      timed timeout 90 python3 experiments/hand/model_report.py --data /tmp/hand_s1 --models /tmp/hm/bnn \
         --classifier /tmp/hm/classifier --json /tmp/hm/model_report.json 2>&1 | tee /tmp/hm/model_report.txt
       tar czf "$OUT/handmodels.tgz" -C /tmp/hm . ;;
     gpfit|gpfit15)  # gpfit15: the default fit only
