@@ -35,7 +35,6 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 from flax import struct
-from jax.scipy.linalg import cho_solve, solve_triangular
 
 from beliefjax.models.base import TransitionModel
 from beliefjax.models.common import ModelDims, ModelInputError, Normalizer, as_config, check_batch, row_map
@@ -43,6 +42,9 @@ from beliefjax.models.knn import IndexSpec, NeighborIndex, build_index, knn
 from beliefjax.types import TransitionBatch
 
 HYPER_MODES = ("global", "anchors")
+# Trailing diagonal of the augmented matrix of a per-query solve: above y^T K^-1 y <= |y|^2 / min_noise_var
+# for any neighbourhood (normalised targets), far below float32's range.
+_AUGMENT = 1e20
 NEIGHBOR_MODES = ("particle", "mean")
 
 
@@ -304,12 +306,18 @@ class LocalGP(ModelDims, TransitionModel):
         h = self.hyper_at(params, z)
 
         def one(ls, sf, sn, y):
-            # One query: vector triangular solves (cheap) rather than the factor's inverse.
-            L = factor(ls, sf, sn, X, self.jitter)
+            # One query, one factorisation: the Cholesky factor of [[K, b], [b^T, c I]] with
+            # b = [k(x*), y] holds L^-1 k(x*) and L^-1 y in its last two rows (the factor of K itself is
+            # its leading block), so no triangular solve is needed (they cost as much as the
+            # factorisation on the CPU). c only has to keep the trailing 2 x 2 block positive.
+            k = X.shape[0]
             ks = se_kernel(ls, sf, z[None], X)[0]
-            v = solve_triangular(L, ks, lower=True)
-            mean = ks @ cho_solve((L, True), y)
-            return mean, jnp.maximum(jnp.exp(sf) - v @ v, 0.0) + jnp.exp(sn)
+            b = jnp.stack([ks, y], axis=1)
+            A = jnp.block([[se_kernel(ls, sf, X, X) + (jnp.exp(sn) + self.jitter) * jnp.eye(k, dtype=X.dtype), b],
+                           [b.T, _AUGMENT * jnp.eye(2, dtype=X.dtype)]])
+            L = jnp.linalg.cholesky(A)
+            v, w = L[k, :k], L[k + 1, :k]
+            return v @ w, jnp.maximum(jnp.exp(sf) - v @ v, 0.0) + jnp.exp(sn)
 
         return jax.vmap(one)(h.log_ls, h.log_sf2, h.log_sn2, Y.T)
 
