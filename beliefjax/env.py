@@ -134,6 +134,11 @@ class Env(abc.ABC):
     def obstacles(self, params: Params) -> Obstacles:
         return Obstacles.none(self.goal_dim)
 
+    def sample_action(self, params: Params, *, key: jax.Array) -> jax.Array:
+        """(m,) one candidate action for the planner (a continuous action space). Default: uniform
+        over ``action_space`` (``ActionSpace.sample``); an env may bias its candidates here."""
+        return self.action_space(params).sample(key=key)
+
     # -- goal: distance, test, heuristic -----------------------------------------------------
     def goal_distance(self, params: Params, x: jax.Array, center: jax.Array | None = None) -> jax.Array:
         """Distance of state x (n,) to a goal centre (goal_dim,) (default: the env's goal centre) in

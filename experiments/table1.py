@@ -227,7 +227,19 @@ def load_config(argv: Sequence[str]) -> tuple[dict[str, Any], Any, dict[str, Pla
     if not env.name.startswith("acrobot"):
         raise ValueError(f"table1: env {env.name!r} is not an acrobot")
     planners = {a: planner_config(c["planners"][a], a, exp) for a in algorithms}
+    extra = [a for a in (exp.get("env_by_algorithm") or {}) if a not in ALGORITHMS]
+    if extra:
+        raise ValueError(f"table1: unknown algorithm(s) {extra} in experiment.env_by_algorithm; known: {list(ALGORITHMS)}")
+    for a in algorithms:
+        env_from_config(algorithm_env_node(c, a))  # a bad override fails here, before any trial
     return c, env, planners
+
+
+def algorithm_env_node(c: dict[str, Any], algorithm: str) -> dict[str, Any]:
+    """The env node an algorithm plans in: ``env`` with ``experiment.env_by_algorithm.<algorithm>`` on top
+    (the same system; what may differ is the env's side of the search, e.g. its candidate sampler)."""
+    over = (c["experiment"].get("env_by_algorithm") or {}).get(algorithm) or {}
+    return {**c["env"], **dict(over)}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -254,7 +266,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     records: dict[str, list[dict[str, Any]]] = {}
     t_start = time.monotonic()
     for a in algorithms:
-        key = config_digest(dict(planner=planners[a].__dict__ | {"seed": None}, env=c["env"], model=c["models"],
+        env_node = algorithm_env_node(c, a)
+        env_a = env if env_node == c["env"] else env_from_config(env_node)
+        params_a = params if env_a is env else env_a.default_params()
+        key = config_digest(dict(planner=planners[a].__dict__ | {"seed": None}, env=env_node, model=c["models"],
                            rollouts=exp["rollouts"], reach_radius=reach_radius(exp, params), seed=exp["seed"]))
         tdir = out / "trials" / a
         tdir.mkdir(parents=True, exist_ok=True)
@@ -264,7 +279,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for i in bar:
             try:
                 rec = cached_trial(tdir / f"trial_{i:03d}.json", key,
-                                   lambda: run_trial(model, env, params, planners[a], i, exp))  # noqa: B023
+                                   lambda: run_trial(model, env_a, params_a, planners[a], i, exp))  # noqa: B023
             except ValueError as e:
                 print(f"error: {e}", file=sys.stderr)
                 return 2

@@ -124,6 +124,7 @@ def test_standard_and_mean_only_are_configurations():
     (dict(delta=0.0), "delta"), (dict(delta=1.5), "delta"), (dict(kappa=-0.1), "kappa"),
     (dict(kappa=1.01), "kappa"), (dict(particles=0), "particles"), (dict(capacity=1), "capacity"),
     (dict(time_limit=0), "time_limit"), (dict(algorithm="fast"), "algorithm"), (dict(batch=0), "batch"),
+    (dict(selection_voronoi=1.5), "selection_voronoi"), (dict(selection_cost_weight=-1.0), "selection_cost_weight"),
 ])
 def test_bad_configs_raise(bad, match):
     with pytest.raises(ValueError, match=match):
@@ -165,3 +166,22 @@ def test_plan_cli(tmp_path, capsys):
     assert doc["plan"]["solved"] and doc["rollout"]["num_rollouts"] == 20
     assert plan_cli.main(["planner.kappa=0"]) == 2
     assert "kappa" in capsys.readouterr().err
+
+
+def test_voronoi_and_heuristic_only_selection_find_path():
+    """RRT's Voronoi bias (every slot the node nearest a random state) and selection by the heuristic
+    alone (cost weight 0) are settings of the same search: both still solve the obstacle-free map."""
+    env = beliefjax.make("point2d", corridors=[], continuous=True)
+    for kw in (dict(selection_voronoi=1.0), dict(selection_voronoi=0.5, selection_cost_weight=0.0)):
+        res, cfg, params = _plan(env, stop_at_first_solution=True, num_candidates=8, batch=4, **kw)
+        assert res.solved, kw
+        assert np.linalg.norm(res.means[-1] - np.asarray(env.goal(params).center)) < 0.08
+
+
+def test_default_selection_unchanged_by_the_new_settings():
+    """selection_voronoi = 0 and selection_cost_weight = 1 (the defaults) search exactly as before."""
+    env = beliefjax.make("point2d", corridors=[], continuous=True)
+    a, _, _ = _plan(env, max_iterations=30, num_candidates=8, batch=2)
+    b, _, _ = _plan(env, max_iterations=30, num_candidates=8, batch=2, selection_voronoi=0.0,
+                    selection_cost_weight=1.0)
+    assert a.tree_size == b.tree_size and np.array_equal(a.tree_means, b.tree_means)

@@ -64,6 +64,8 @@ class PlannerConfig:
     predict_dominance: bool = _static(True)  # drop candidates whose predicted child is already dominated
     selection_temperature: float = _device(0.5, "temperature")  # SearchSelection: p ~ exp(-(cost + h) / T) ...
     selection_uniform: float = _device(0.05, "uniform")  # ... mixed with this weight of uniform, so never zero
+    selection_cost_weight: float = _device(1.0, "cost_weight")  # ... the cost-to-come enters as weight * cost + h
+    selection_voronoi: float = _device(0.0, "voronoi")  # a slot takes the node nearest a random state (RRT's bias)
     mean_shift_bandwidth: float | None = _device(None, "bandwidth")  # Gaussian kernel bandwidth; None: goal radius
     mean_shift_iterations: int = _static(20)
     mean_shift_seeds: int = _static(8)
@@ -108,6 +110,10 @@ class PlannerConfig:
                 bad(f, "must lie in [0, 1)")
         if not (self.selection_temperature > 0):
             bad("selection_temperature", "must be positive")
+        if not (isinstance(self.selection_cost_weight, (int, float)) and self.selection_cost_weight >= 0):
+            bad("selection_cost_weight", "must be a number >= 0 (0: the heuristic alone)")
+        if not (isinstance(self.selection_voronoi, (int, float)) and 0.0 <= self.selection_voronoi <= 1.0):
+            bad("selection_voronoi", "must lie in [0, 1]")
         if not (0.0 < self.selection_uniform <= 1.0):
             bad("selection_uniform", "must lie in (0, 1] (it keeps every node's selection probability above 0)")
 

@@ -153,8 +153,9 @@ def select(tree: Tree, problem: Problem, sp: StepParams, *, batch: int, key: jax
 
     Nodes added in the previous step that improved the heuristic over their parent come first
     (lines 5-6). The other slots are filled by SearchSelection: node i is drawn with probability
-    ``(1 - w) softmax(-(cost + h) / T)_i + w / N`` over the N selectable nodes, decreasing in
-    cost-to-come plus heuristic and never zero; the K draws are systematic (one uniform, K evenly
+    ``(1 - w) softmax(-(c cost + h) / T)_i + w / N`` (c = ``selection_cost_weight``, 1 by default) over the N selectable nodes, decreasing in
+    cost-to-come plus heuristic and never zero (with ``selection_voronoi`` > 0 a slot may take the node
+    nearest to a random state instead: RRT's Voronoi bias, below); the K draws are systematic (one uniform, K evenly
     spaced points of the cumulative distribution: O(C) work, one random number per step). A node
     drawn j times expands its j best remaining actions: ``occurrence`` numbers its slots 0, 1, ...
     A node is selectable when it is in the tree, not dominated, not a goal node, has candidate actions
@@ -168,7 +169,7 @@ def select(tree: Tree, problem: Problem, sp: StepParams, *, batch: int, key: jax
     forced_ok = (tree.last >= 0) & selectable[jnp.maximum(tree.last, 0)]
     forced = jnp.zeros((c,), bool).at[jnp.where(forced_ok, tree.last, c)].set(True, mode="drop")
 
-    f = nd.cost + nd.h
+    f = sp.cost_weight * nd.cost + nd.h
     z = jnp.where(selectable, -f / sp.temperature, -jnp.inf)
     p_soft = jax.nn.softmax(jnp.where(n_sel > 0, z, 0.0))
     p = (1.0 - sp.uniform) * p_soft + sp.uniform / jnp.maximum(n_sel, 1)
@@ -178,6 +179,22 @@ def select(tree: Tree, problem: Problem, sp: StepParams, *, batch: int, key: jax
     points = (jax.random.uniform(key) + jnp.arange(batch)) / batch * total
     drawn = jnp.clip(jnp.searchsorted(cdf, points, side="right"), 0, c - 1).astype(jnp.int32)
     drawn_ok = (total > 0) & selectable[drawn] & ~forced[drawn]
+
+    # Voronoi bias (RRT's): a slot with probability ``voronoi`` takes instead the selectable node whose
+    # mean is nearest to a state drawn uniformly in the bounding box of the tree's means, widened by
+    # half its extent on each side; nodes on the frontier of the explored region are drawn most.
+    # Separate random numbers (fold_in), so that voronoi = 0 draws exactly as before.
+    k_vor, k_pt = jax.random.split(jax.random.fold_in(key, 1))
+    open_ = selectable & ~forced
+    lo = jnp.min(jnp.where(tree.in_tree()[:, None], nd.mean, jnp.inf), axis=0)
+    hi = jnp.max(jnp.where(tree.in_tree()[:, None], nd.mean, -jnp.inf), axis=0)
+    ext = 0.5 * (hi - lo)
+    target = jax.random.uniform(k_pt, (batch, nd.mean.shape[-1]), minval=lo - ext, maxval=hi + ext)
+    d2 = sum((nd.mean[None, :, i] - target[:, i, None]) ** 2 for i in range(nd.mean.shape[-1]))  # (K, C)
+    near = jnp.argmin(jnp.where(open_[None], d2, jnp.inf), axis=1).astype(jnp.int32)
+    use_vor = (jax.random.uniform(k_vor, (batch,)) < sp.voronoi) & jnp.any(open_)
+    drawn = jnp.where(use_vor, near, drawn)
+    drawn_ok = jnp.where(use_vor, open_[near], drawn_ok)
 
     cand = jnp.concatenate([tree.last, drawn])
     ok = jnp.concatenate([forced_ok, drawn_ok])
@@ -192,7 +209,8 @@ def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, s
                       static: StepStatic, env: Env, key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
     """GenerateCandidateActions(b, delta) for one node: ``(U (A, m), h (A,), predicted means (A, n))``.
 
-    U is the discrete action set, or ``num_candidates`` actions sampled in the box. Each candidate is
+    U is the discrete action set, or ``num_candidates`` actions drawn by ``env.sample_action`` (by
+    default uniform in the box). Each candidate is
     scored by the heuristic of its predicted next mean (the model's predictive mean at the belief
     mean), so that it is consumed best first (Alg. 2 line 10). With ``filter_candidates``, actions
     whose expected p_valid (the mean classifier probability over ``filter_particles`` of the
@@ -203,7 +221,8 @@ def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, s
     if space.discrete:
         u = space.actions.astype(jnp.float32)
     else:
-        u = jax.vmap(lambda k: space.sample(key=k))(jax.random.split(key, static.num_candidates))
+        u = jax.vmap(lambda k: env.sample_action(problem.env_params, key=k))(
+            jax.random.split(key, static.num_candidates))
     pred = jax.vmap(lambda ui: model.transition.predict(model.transition_params, mean, ui)[0])(u)
     h = heuristic(env, problem, pred)
     if static.filter_candidates:

@@ -52,6 +52,9 @@ class AcrobotConfig:
     noise_threshold: float = 0.5        # |u| <= noise_threshold * tau_max is noiseless (the paper's 50%)
     noise_std: float = 0.2              # std of the torque noise above the threshold, N m
     quadrature_points: int = 8          # equal-probability noise points in success_probability
+    # The planner's candidate torques (``sample_action``): this fraction is drawn uniformly from the
+    # noiseless range |u| <= noise_threshold * tau_max, the rest from the whole box (0: uniform in the box).
+    noiseless_candidate_fraction: float = 0.0
     # Validity.
     max_vel1: float = 4 * math.pi       # rad / s (the book's bounds); exceeding one fails the step
     max_vel2: float = 9 * math.pi
@@ -70,6 +73,9 @@ class AcrobotConfig:
     # random-torque episodes fail within two steps; at 0.25 they last about seven).
     sample_velocity_scale: float = 0.25
     goal_radius: float = 0.5            # ball around (pi, 0, 0, 0) in state coordinates
+    # The planner's heuristic: "tip", the paper's task-space distance between the tip and the upright
+    # tip (m); "goal_distance", the goal test's own angle-wrapped state distance to the upright at rest.
+    heuristic: str = "tip"
 
     def __post_init__(self):
         def need(cond: bool, field: str, rule: str):
@@ -87,6 +93,7 @@ class AcrobotConfig:
         need(self.lc1 <= self.l1, "lc1", f"must not exceed l1 = {self.l1}")
         need(self.lc2 <= self.l2, "lc2", f"must not exceed l2 = {self.l2}")
         need(0.0 <= self.noise_threshold <= 1.0, "noise_threshold", "must lie in [0, 1]")
+        need(0.0 <= self.noiseless_candidate_fraction <= 1.0, "noiseless_candidate_fraction", "must lie in [0, 1]")
         need(0.0 <= self.self_collision_margin < math.pi, "self_collision_margin", "must lie in [0, pi)")
         for f, lo in (("substeps", 1), ("max_action_steps", 1), ("quadrature_points", 1), ("link_points", 2)):
             v = getattr(self, f)
@@ -95,6 +102,7 @@ class AcrobotConfig:
             if len(b) != 4 or not (b[0] < b[2] and b[1] < b[3]):
                 raise ValueError(f"acrobot: obstacles[{i}] = {b!r} must be (x_low, y_low, x_high, y_high) "
                                  "with x_low < x_high and y_low < y_high")
+        need(self.heuristic in ("tip", "goal_distance"), "heuristic", "must be 'tip' or 'goal_distance'")
         lo, hi = self.sample_theta1_range
         need(lo < hi, "sample_theta1_range", "must be (low, high) with low < high")
         need(0.0 <= self.sample_velocity_scale <= 1.0, "sample_velocity_scale", "must lie in [0, 1]")
@@ -192,6 +200,19 @@ class Acrobot(Env):
         return ActionSpace(jnp.concatenate([-t, jnp.full((1,), 0.5, t.dtype)]),
                            jnp.concatenate([t, jnp.full((1,), k + 0.5, t.dtype)]), None)
 
+    def sample_action(self, params: AcrobotParams, *, key: jax.Array) -> jax.Array:
+        """A planner candidate: uniform in the action box, but with probability
+        ``noiseless_candidate_fraction`` its torque uniform in the noiseless range instead (the duration,
+        if any, uniform as in the box)."""
+        if self.config.noiseless_candidate_fraction == 0.0:
+            return self.action_space(params).sample(key=key)
+        k_box, k_pick, k_tau = jax.random.split(key, 3)
+        u = self.action_space(params).sample(key=k_box)
+        lim = params.noise_threshold * params.tau_max
+        quiet = jax.random.uniform(k_tau, (), minval=-lim, maxval=lim)
+        pick = jax.random.uniform(k_pick) < params.noiseless_candidate_fraction
+        return u.at[0].set(jnp.where(pick, quiet, u[0]))
+
     def action_steps(self, u: jax.Array) -> jax.Array:
         """The number of env steps (1..K) that action u lasts: ``round(u[1])`` clipped, 1 when K = 1."""
         k = self.config.max_action_steps
@@ -251,7 +272,10 @@ class Acrobot(Env):
 
     def heuristic(self, params: AcrobotParams, x: jax.Array, goal: Goal) -> jax.Array:
         """The paper's heuristic (Sec. 6.1.1): the distance between the tip and the tip of the goal
-        configuration, in task space (m)."""
+        configuration, in task space (m); with ``heuristic = "goal_distance"`` the goal test's
+        angle-wrapped state distance to the goal centre instead."""
+        if self.config.heuristic == "goal_distance":
+            return self.goal_distance(params, x, goal.center)
         _, tip = self.joint_positions(params, x)
         _, goal_tip = self.joint_positions(params, goal.center)
         return jnp.linalg.norm(tip - goal_tip)

@@ -13,10 +13,14 @@ planner:                     # shared by both planners, on top of their presets 
   kappa: 0.7
   goal_radius: null          # the env's goal radius
   num_candidates: 8
-  selection_uniform: 1.0     # uniform node selection (the cost + h softmax explored less, docs/acrobot.md)
+  selection_uniform: 1.0     # uniform node selection (the cost + h softmax explored less, docs/acrobot.md) ...
+  selection_voronoi: 1.0     # ... but every slot takes the node nearest a random state (RRT's Voronoi bias)
   dominance_radius: 0.3
   batch: 8
   stop_at_first_solution: true
+env_by_algorithm:            # per-algorithm env overrides (the same system; the env's candidate sampler)
+  robust:
+    noiseless_candidate_fraction: 1.0   # ROBUST's candidate torques within the noiseless |u| <= 2 N m
 planner_by_algorithm:        # per-algorithm overrides
   robust:
     particles: 50            # and 8 particles behind the candidate filter: 2.5x cheaper expansions (docs/acrobot.md)
