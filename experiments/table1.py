@@ -229,7 +229,8 @@ def load_config(argv: Sequence[str]) -> tuple[dict[str, Any], Any, dict[str, Pla
     planners = {a: planner_config(c["planners"][a], a, exp) for a in algorithms}
     extra = [a for a in (exp.get("env_by_algorithm") or {}) if a not in ALGORITHMS]
     if extra:
-        raise ValueError(f"table1: unknown algorithm(s) {extra} in experiment.env_by_algorithm; known: {list(ALGORITHMS)}")
+        raise ValueError(f"table1: unknown algorithm(s) {extra} in experiment.env_by_algorithm; "
+                         f"known: {list(ALGORITHMS)}")
     for a in algorithms:
         env_from_config(algorithm_env_node(c, a))  # a bad override fails here, before any trial
     return c, env, planners
