@@ -157,7 +157,8 @@ def select(tree: Tree, problem: Problem, sp: StepParams, *, batch: int, key: jax
     over the N selectable nodes, decreasing in cost-to-come plus heuristic and never zero (with
     ``selection_voronoi`` > 0 a slot may take the node nearest to a random state instead: RRT's
     Voronoi bias, below); the K draws are systematic (one uniform, K evenly spaced points of the
-    cumulative distribution: O(C) work, one random number per step). A node drawn j times expands its j best remaining actions: ``occurrence`` numbers its slots 0, 1, ...
+    cumulative distribution: O(C) work, one random number per step). A node drawn j times expands
+    its j best remaining actions: ``occurrence`` numbers its slots 0, 1, ...
     A node is selectable when it is in the tree, not dominated, not a goal node, has candidate actions
     left, and its optimistic total ``cost + max(dist - r, 0)`` is below the best solution's cost.
     """
@@ -211,7 +212,8 @@ def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, s
 
     U is the discrete action set, or ``num_candidates`` actions drawn by ``env.sample_action`` (by
     default uniform in the box). Each candidate is scored by the heuristic of its predicted next
-    mean (the model's predictive mean at the belief mean), so that it is consumed best first (Alg. 2 line 10). With ``filter_candidates``, actions
+    mean (the model's predictive mean at the belief mean), so that it is consumed best first (Alg. 2
+    line 10). With ``filter_candidates``, actions
     whose expected p_valid (the mean classifier probability over ``filter_particles`` of the
     particles) is below delta get an infinite score: their child would be pruned by line 17 anyway,
     and propagating it is the expensive part.
