@@ -22,11 +22,20 @@ matplotlib nor Hydra.
 from __future__ import annotations
 
 import importlib
+import os
 from typing import TYPE_CHECKING, Any
 
-from beliefjax.env import ActionSpace, Env, Goal
-from beliefjax.envs import available, make, register
-from beliefjax.types import Belief, TransitionBatch
+# XLA's CPU runtime (JAX 0.10) can deadlock, every thread idle, while it runs a program whose `scan`
+# body holds LAPACK calls or loops, as the GP fit's optimiser does; reproducibly in a test of a
+# `fori_loop` inside the Adam scan, intermittently in the fit itself. The concurrency-optimised HLO
+# scheduler is what does it (the same program runs with it off). Set before any backend exists;
+# a value the user put in XLA_FLAGS wins. CPU only: GPU backends ignore the flag.
+_NO_CONCURRENT_SCHEDULER = "--xla_cpu_enable_concurrency_optimized_scheduler"
+if _NO_CONCURRENT_SCHEDULER not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {_NO_CONCURRENT_SCHEDULER}=false".strip()
+from beliefjax.env import ActionSpace, Env, Goal  # noqa: E402  (after the flag above)
+from beliefjax.envs import available, make, register  # noqa: E402
+from beliefjax.types import Belief, TransitionBatch  # noqa: E402
 
 __version__ = "0.1.0"
 
