@@ -89,3 +89,21 @@ def cached_trial(path: Path, digest: str, run: Any) -> dict[str, Any]:
     rec["config_digest"] = digest
     write_json(path, jsonable(rec))
     return rec
+
+
+def run_trials(tdir: Path, digest: str, trials: int, run_one: Any, *, desc: str, progress: bool = True) -> list[dict]:
+    """Trials 0 .. ``trials - 1`` of one planner: ``run_one(i)`` through ``cached_trial`` (a re-run skips
+    the ones written under ``tdir`` with the same ``digest``), with a progress bar of the solved count
+    and the mean reached rate. A record of another config raises ``ValueError`` (``cached_trial``)."""
+    from tqdm.auto import tqdm
+
+    tdir.mkdir(parents=True, exist_ok=True)
+    records: list[dict] = []
+    bar = tqdm(range(trials), desc=desc, unit="trial", disable=not progress, dynamic_ncols=True)
+    for i in bar:
+        records.append(cached_trial(tdir / f"trial_{i:03d}.json", digest, lambda: run_one(i)))  # noqa: B023
+        done = [r for r in records if r["solved"]]
+        bar.set_postfix(solved=f"{len(done)}/{len(records)}",
+                        reached=f"{np.mean([r['reached_rate'] for r in done]):.2f}" if done else "-")
+    bar.close()
+    return records

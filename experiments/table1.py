@@ -42,7 +42,7 @@ from beliefjax.io import jsonable, write_json
 from beliefjax.pipeline import ModelSpec, build_model, config_digest, plan_and_rollout
 from beliefjax.planner import PlannerConfig, from_dict
 from beliefjax.viz import figure3
-from experiments.metrics import TRIAL_FIELDS, aggregate, cached_trial, trial_record, write_csv
+from experiments.metrics import TRIAL_FIELDS, aggregate, run_trials, trial_record, write_csv
 
 HERE = Path(__file__).resolve().parent
 CONF_DIR = HERE / "conf"
@@ -262,7 +262,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     dev = jax.devices()[0]
     print(f"table1: env {env.name}, model {c['models']['kind']}, {exp['trials']} trials x {algorithms}, "
           f"time limit {exp['time_limit']} s, device {dev.platform} ({dev.device_kind}); out {out}", flush=True)
-    from tqdm.auto import tqdm
 
     records: dict[str, list[dict[str, Any]]] = {}
     t_start = time.monotonic()
@@ -272,23 +271,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         params_a = params if env_a is env else env_a.default_params()
         key = config_digest(dict(planner=planners[a].__dict__ | {"seed": None}, env=env_node, model=c["models"],
                            rollouts=exp["rollouts"], reach_radius=reach_radius(exp, params), seed=exp["seed"]))
-        tdir = out / "trials" / a
-        tdir.mkdir(parents=True, exist_ok=True)
-        records[a] = []
-        bar = tqdm(range(exp["trials"]), desc=NAMES[a], unit="trial", disable=not exp.get("progress", True),
-                   dynamic_ncols=True)
-        for i in bar:
-            try:
-                rec = cached_trial(tdir / f"trial_{i:03d}.json", key,
-                                   lambda: run_trial(model, env_a, params_a, planners[a], i, exp))  # noqa: B023
-            except ValueError as e:
-                print(f"error: {e}", file=sys.stderr)
-                return 2
-            records[a].append(rec)
-            done = [r for r in records[a] if r["solved"]]
-            bar.set_postfix(solved=f"{len(done)}/{len(records[a])}",
-                            reached=f"{np.mean([r['reached_rate'] for r in done]):.2f}" if done else "-")
-        bar.close()
+        try:
+            records[a] = run_trials(out / "trials" / a, key, exp["trials"],
+                                    lambda i: run_trial(model, env_a, params_a, planners[a], i, exp),  # noqa: B023
+                                    desc=NAMES[a], progress=exp.get("progress", True))
+        except ValueError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
 
     notes: list[str] = []
     columns = list(algorithms)

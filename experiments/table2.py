@@ -36,7 +36,7 @@ from beliefjax.pipeline import FIT_CLASSIFIER, FIT_GP, ModelSpec, build_model, c
 from beliefjax.planner import PlannerConfig, from_dict
 from beliefjax.planner.config import ALGORITHM_NAMES
 from beliefjax.viz import figure4
-from experiments.metrics import TRIAL_FIELDS, aggregate, cached_trial, trial_record, write_csv
+from experiments.metrics import TRIAL_FIELDS, aggregate, run_trials, trial_record, write_csv
 
 CONF_DIR = Path(__file__).resolve().parent / "conf"
 
@@ -161,29 +161,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     model, model_info = build_model(model_spec(c["models"]), env, params, cache_dir=out / "models",
                                     config=c["models"], progress=bool(exp.get("progress", True)))
     write_json(out / "model_info.json", jsonable(dict(kind=c["models"]["kind"], **model_info)))
-    from tqdm.auto import tqdm
 
     records: dict[str, list[dict[str, Any]]] = {}
     for a in algorithms:
         key = config_digest(dict(planner=planners[a].__dict__ | {"seed": None}, env=c["env"], model=c["models"],
                            rollouts=exp["rollouts"], reach_radius=exp["reach_radius"], seed=exp["seed"]))
-        tdir = out / "trials" / a
-        tdir.mkdir(parents=True, exist_ok=True)
-        records[a] = []
-        bar = tqdm(range(exp["trials"]), desc=ALGORITHM_NAMES[a], unit="trial", disable=not exp.get("progress", True),
-                   dynamic_ncols=True)
-        for i in bar:
-            try:
-                rec = cached_trial(tdir / f"trial_{i:03d}.json", key,
-                                   lambda: run_trial(model, env, params, planners[a], i, exp))  # noqa: B023
-            except ValueError as e:
-                print(f"error: {e}", file=sys.stderr)
-                return 2
-            records[a].append(rec)
-            done = [r for r in records[a] if r["solved"]]
-            bar.set_postfix(solved=f"{len(done)}/{len(records[a])}",
-                            reached=f"{np.mean([r['reached_rate'] for r in done]):.2f}" if done else "-")
-        bar.close()
+        try:
+            records[a] = run_trials(out / "trials" / a, key, exp["trials"],
+                                    lambda i: run_trial(model, env, params, planners[a], i, exp),  # noqa: B023
+                                    desc=ALGORITHM_NAMES[a], progress=exp.get("progress", True))
+        except ValueError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
 
     summary = {a: aggregate(records[a], exp["time_marks"]) for a in algorithms}
     flat = [r for a in algorithms for r in records[a]]
