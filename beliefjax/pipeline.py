@@ -44,6 +44,7 @@ class ModelSpec:
     transition: str = ANALYTIC
     validity: str = ANALYTIC
     neighbor_mode: str | None = None      # for a local GP: neighbours at the belief mean or per particle
+    gp_solver: str | None = None          # for a local GP: its per-query solver, "cholesky" or "blocked"
     num_moment_samples: int = 256         # the analytic transition model's draws behind its predictive mean
     data: str | None = None               # the dataset to fit on (when fitting and no batch is given)
     transitions: int | None = None        # fit on the first this many transitions (None: all)
@@ -109,6 +110,8 @@ def build_model(spec: ModelSpec, env: Env, params: Any = None, *, batch: Transit
         info["checkpoint"] = str(spec.transition)
     if spec.neighbor_mode and isinstance(tm, models.LocalGP):
         tm = tm.with_neighbor_mode(spec.neighbor_mode)
+    if spec.gp_solver and isinstance(tm, models.LocalGP):
+        tm = tm.with_solver(spec.gp_solver)
     if spec.validity == ANALYTIC:
         vm, vp = models.EnvValidityModel(env), params
     elif spec.validity == FIT_CLASSIFIER:

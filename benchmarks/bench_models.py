@@ -215,7 +215,9 @@ def main(argv=None) -> int:
     ap.add_argument("--beliefs", type=int, default=1000)
     ap.add_argument("--particles", type=int, default=1000)
     ap.add_argument("--k", type=int, default=100)
-    ap.add_argument("--models", default="gp-mean,gp-particle,dropout,ensemble")
+    ap.add_argument("--models", default="gp-mean,gp-particle,dropout,ensemble",
+                    help="comma-separated; gp-particle-blocked: the per-particle GP with solver 'blocked' "
+                         "(matrix products only) instead of the Cholesky")
     ap.add_argument("--search", default="grid", choices=("grid", "brute"), help="GP neighbour search")
     ap.add_argument("--hyper-mode", default="anchors", choices=("anchors", "global"))
     ap.add_argument("--anchors", type=int, default=10_000)
@@ -236,7 +238,7 @@ def main(argv=None) -> int:
     from beliefjax import models
 
     wanted = [m.strip() for m in args.models.split(",") if m.strip()]
-    unknown = sorted(set(wanted) - {"gp-mean", "gp-particle", "dropout", "ensemble"})
+    unknown = sorted(set(wanted) - {"gp-mean", "gp-particle", "gp-particle-blocked", "dropout", "ensemble"})
     if unknown:
         ap.error(f"unknown --models {unknown}")
     print(f"devices: {jax.devices()}  (jax {jax.__version__}, {platform.processor() or platform.machine()})")
@@ -294,18 +296,25 @@ def main(argv=None) -> int:
         dm = max(np.max(np.abs(np.asarray(jm[i]) - (x0[i] + om + os_ * nm[i][0][0]))) for i in range(4))
         dv = max(np.max(np.abs(np.asarray(jv[i]) / (os_**2 * nm[i][1][0]) - 1)) for i in range(4))
         print(f"GP jax vs numpy on 4 particles: max |mean diff| {dm:.2e}, max var rel diff {dv:.2e}")
-        for mode in ("mean", "particle"):
-            name = f"gp-{mode}"
+        particle_base = None
+        for name, mode, solver in (("gp-mean", "mean", "cholesky"), ("gp-particle", "particle", "cholesky"),
+                                   ("gp-particle-blocked", "particle", "blocked")):
             if name not in wanted:
                 continue
-            mdl = gp.with_neighbor_mode(mode)
+            mdl = gp.with_neighbor_mode(mode).with_solver(solver)
             t, c, times = time_jax(mdl, gp_params, parts, acts, args.repeats)
             if mode == "mean":
                 per, n = best_of(args.repeats, baseline_gp_mean, npgp, parts, acts, args.baseline_beliefs)
-            else:
-                per, n = best_of(args.repeats, baseline_gp_particle, npgp, parts, acts, args.baseline_particles)
+            else:  # one measurement of the authors' loop serves both solvers
+                particle_base = particle_base or best_of(args.repeats, baseline_gp_particle, npgp, parts, acts,
+                                                         args.baseline_particles)
+                per, n = particle_base
             report(name, t, c, times, per, n, dict(n_train=n_train, k=gp.k, search=gp.index_spec.kind,
-                                                   hyper_mode=gp.hyper_mode))
+                                                   hyper_mode=gp.hyper_mode, solver=solver))
+        if {"gp-particle", "gp-particle-blocked"} <= set(results["models"]):
+            r = results["models"]
+            ratio = r["gp-particle-blocked"]["particle_steps_per_s"] / r["gp-particle"]["particle_steps_per_s"]
+            print(f"per-particle GP, solver blocked / cholesky in this run: {ratio:.2f}x")
 
     for name, ckpt, cls in (("dropout", args.bnn_checkpoint, models.DropoutBNN),
                             ("ensemble", args.ensemble_checkpoint, models.EnsembleBNN)):

@@ -41,7 +41,7 @@ def build_model(args, env, params) -> BeliefModel:
         return pipeline.build_model(pipeline.ModelSpec(), env, params)[0]
     if args.checkpoint and args.classifier:
         spec = pipeline.ModelSpec(transition=args.checkpoint, validity=args.classifier,
-                                  neighbor_mode=args.neighbor_mode)
+                                  neighbor_mode=args.neighbor_mode, gp_solver=args.gp_solver)
         return pipeline.build_model(spec, env, params)[0]
     from pathlib import Path
 
@@ -52,7 +52,7 @@ def build_model(args, env, params) -> BeliefModel:
 
         collect(env, args.data, CollectConfig(transitions=args.transitions), progress=False)
     spec = pipeline.ModelSpec(transition=pipeline.FIT_GP, validity=pipeline.FIT_CLASSIFIER,
-                              neighbor_mode=args.neighbor_mode, data=args.data,
+                              neighbor_mode=args.neighbor_mode, gp_solver=args.gp_solver, data=args.data,
                               gp=dict(k=args.gp_k, hyper_mode="anchors", num_anchors=args.gp_anchors),
                               classifier=dict(hidden=(256, 256, 256), train=dict(max_epochs=60, patience=6)))
     t = time.perf_counter()
@@ -146,6 +146,8 @@ def main(argv=None) -> int:
     ap.add_argument("--gp-k", type=int, default=100)
     ap.add_argument("--gp-anchors", type=int, default=10_000)
     ap.add_argument("--neighbor-mode", default="mean", choices=("mean", "particle"))
+    ap.add_argument("--gp-solver", default="cholesky", choices=("cholesky", "blocked"),
+                    help="the GP's per-query solver (candidate means; per-particle propagation)")
     ap.add_argument("--batches", type=int, nargs="+", default=[1, 8, 32])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--particles", type=int, default=420)

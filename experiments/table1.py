@@ -227,12 +227,13 @@ def load_config(argv: Sequence[str]) -> tuple[dict[str, Any], Any, dict[str, Pla
     if not env.name.startswith("acrobot"):
         raise ValueError(f"table1: env {env.name!r} is not an acrobot")
     planners = {a: planner_config(c["planners"][a], a, exp) for a in algorithms}
-    extra = [a for a in (exp.get("env_by_algorithm") or {}) if a not in ALGORITHMS]
-    if extra:
-        raise ValueError(f"table1: unknown algorithm(s) {extra} in experiment.env_by_algorithm; "
-                         f"known: {list(ALGORITHMS)}")
+    for group in ("env_by_algorithm", "models_by_algorithm"):
+        extra = [a for a in (exp.get(group) or {}) if a not in ALGORITHMS]
+        if extra:
+            raise ValueError(f"table1: unknown algorithm(s) {extra} in experiment.{group}; known: {list(ALGORITHMS)}")
     for a in algorithms:
         env_from_config(algorithm_env_node(c, a))  # a bad override fails here, before any trial
+        model_spec(algorithm_models_node(c, a))
     return c, env, planners
 
 
@@ -241,6 +242,13 @@ def algorithm_env_node(c: dict[str, Any], algorithm: str) -> dict[str, Any]:
     (the same system; what may differ is the env's side of the search, e.g. its candidate sampler)."""
     over = (c["experiment"].get("env_by_algorithm") or {}).get(algorithm) or {}
     return {**c["env"], **dict(over)}
+
+
+def algorithm_models_node(c: dict[str, Any], algorithm: str) -> dict[str, Any]:
+    """The models node an algorithm plans with: ``models`` with ``experiment.models_by_algorithm.<algorithm>``
+    on top (e.g. the analytic model's ``num_moment_samples``: one draw is exact for noiseless torques)."""
+    over = (c["experiment"].get("models_by_algorithm") or {}).get(algorithm) or {}
+    return {**c["models"], **dict(over)}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -257,7 +265,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = Path(c["out"])
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(c)))
-    model, model_info = build_model(spec, env, params, progress=bool(exp.get("progress", True)))
+    built: dict[str, tuple[Any, dict[str, Any]]] = {}
+
+    def model_for(a: str):
+        """The algorithm's model: ``models`` with ``experiment.models_by_algorithm.<a>`` on top, built once."""
+        node = algorithm_models_node(c, a)
+        d = config_digest(node)
+        if d not in built:
+            built[d] = build_model(model_spec(node), env, params, progress=bool(exp.get("progress", True)))
+        return node, built[d][0]
+
+    built[config_digest(c["models"])] = build_model(spec, env, params, progress=bool(exp.get("progress", True)))
+    model_info = built[config_digest(c["models"])][1]
     write_json(out / "model_info.json", jsonable(dict(kind=c["models"]["kind"], **model_info)))
     dev = jax.devices()[0]
     print(f"table1: env {env.name}, model {c['models']['kind']}, {exp['trials']} trials x {algorithms}, "
@@ -269,7 +288,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         env_node = algorithm_env_node(c, a)
         env_a = env if env_node == c["env"] else env_from_config(env_node)
         params_a = params if env_a is env else env_a.default_params()
-        key = config_digest(dict(planner=planners[a].__dict__ | {"seed": None}, env=env_node, model=c["models"],
+        models_node, model = model_for(a)
+        key = config_digest(dict(planner=planners[a].__dict__ | {"seed": None}, env=env_node, model=models_node,
                            rollouts=exp["rollouts"], reach_radius=reach_radius(exp, params), seed=exp["seed"]))
         try:
             records[a] = run_trials(out / "trials" / a, key, exp["trials"],

@@ -45,3 +45,25 @@ def test_heuristic_options():
         beliefjax.make("acrobot", heuristic="energy")
     with pytest.raises(ValueError, match="noiseless_candidate_fraction"):
         beliefjax.make("acrobot", noiseless_candidate_fraction=1.5)
+
+
+def test_one_quadrature_point_is_exact_for_noiseless_torques():
+    """Table 1 gives ROBUST (noiseless candidates only) quadrature_points = 1: for a torque within the
+    noiseless range every point is the same simulated step, so p_s is the same 0/1 as with 8 points
+    (and both models' candidate means agree); a noisy torque is where the points matter."""
+    q8 = beliefjax.make("acrobot_sparse_rrt", max_action_steps=5, noiseless_candidate_fraction=1.0)
+    q1 = beliefjax.make("acrobot_sparse_rrt", max_action_steps=5, noiseless_candidate_fraction=1.0,
+                        quadrature_points=1)
+    p8, p1 = q8.default_params(), q1.default_params()
+    rng = np.random.default_rng(0)
+    n = 512
+    x = jnp.asarray(np.c_[rng.uniform(-np.pi, np.pi, (n, 2)), rng.uniform(-4, 4, (n, 2))], jnp.float32)
+    u, _ = _draw(q8, n)
+    ps8 = np.asarray(jax.vmap(lambda a, b: q8.success_probability(p8, a, b))(x, jnp.asarray(u)))
+    ps1 = np.asarray(jax.vmap(lambda a, b: q1.success_probability(p1, a, b))(x, jnp.asarray(u)))
+    assert 0.05 < ps8.mean() < 0.95  # both outcomes occur among these states
+    assert set(np.unique(ps8)) <= {0.0, 1.0}
+    np.testing.assert_array_equal(ps1, ps8)
+    noisy = jnp.array([3.5, 3.0])
+    s8 = np.asarray(jax.vmap(lambda a: q8.success_probability(p8, a, noisy))(x))
+    assert np.any((s8 > 0) & (s8 < 1))  # with noise the 8 points give fractions, one point cannot

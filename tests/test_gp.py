@@ -69,12 +69,15 @@ def _queries(batch, n=12, seed=3):
     return batch.x[i] + rng.normal(0, 0.03, (n, 2)).astype(batch.x.dtype), batch.u[i]
 
 
+@pytest.mark.parametrize("solver", ["cholesky", "blocked"])
 @pytest.mark.parametrize("dtype,rtol", [(np.float64, 1e-6), (np.float32, 5e-4)])
-def test_local_gp_equals_exact_gp(x64, dtype, rtol):
+def test_local_gp_equals_exact_gp(x64, dtype, rtol, solver):
+    """Both per-query solvers (K = 25: the blocked one eliminates a block of 16 and one of 9)."""
     if dtype == np.float32:
         jax.config.update("jax_enable_x64", False)
     batch = make_batch(dtype=dtype)
     model, params, _ = fit_gp(batch, _cfg(), key=jax.random.key(0), progress=False)
+    model = model.with_solver(solver)
     xs, us = _queries(batch)
     mean, var = jax.jit(jax.vmap(model.predict, in_axes=(None, 0, 0)))(params, jnp.asarray(xs), jnp.asarray(us))
     for i in range(len(xs)):
@@ -224,3 +227,23 @@ def test_marginal_likelihood_and_gradient_equal_sklearn(x64):
     np.testing.assert_allclose(float(val), ref, rtol=1e-9)
     ours = np.concatenate([[float(grads[1])], np.asarray(grads[0]), [float(grads[2])]])
     np.testing.assert_allclose(ours, ref_grad, rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize("n,block", [(5, 16), (16, 16), (37, 16), (37, 5)])
+def test_inv_quad_form_equals_solve(x64, n, block):
+    """b^T A^-1 b by block elimination against numpy's float64 solve, for blocks that do and do not
+    divide the size; a batch of two matrices."""
+    from beliefjax.models.gp import inv_quad_form
+
+    rng = np.random.default_rng(n + block)
+    G = rng.normal(size=(2, n, n))
+    A = G @ np.swapaxes(G, 1, 2) + n * np.eye(n)
+    b = rng.normal(size=(2, n, 3))
+    want = np.swapaxes(b, 1, 2) @ np.linalg.solve(A, b)
+    got = np.asarray(jax.jit(lambda a, c: inv_quad_form(a, c, block))(jnp.asarray(A), jnp.asarray(b)))
+    np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
+
+
+def test_bad_solver():
+    with pytest.raises(ModelInputError, match="solver = 'lu'"):
+        fit_gp(make_batch(n=200), _cfg(solver="lu"), key=jax.random.key(0), progress=False)

@@ -46,6 +46,7 @@ HYPER_MODES = ("global", "anchors")
 # for any neighbourhood (normalised targets), far below float32's range.
 _AUGMENT = 1e20
 NEIGHBOR_MODES = ("particle", "mean")
+SOLVERS = ("cholesky", "blocked")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,7 +61,9 @@ class GPConfig:
     space of a Gaussian prior centred on the global fit that regularises each anchor's fit (0: none);
     jitter: added to the diagonal besides the noise; min_noise_var: lower bound of the noise
     variance (normalised units; keeps float32 factorisations stable where the data is noiseless);
-    chunk: queries per bounded batch of per-particle GP solves; query_block: queries per bounded batch of
+    chunk: queries per bounded batch of per-particle GP solves; solver: how a per-query GP solve is done,
+    "cholesky" (LAPACK / cuSOLVER, the faster one on a CPU) or "blocked" (``inv_quad_form``, matrix
+    products only, the faster one on a GPU), the same numbers to float32 rounding; query_block: queries per bounded batch of
     the neighbour search (larger on a GPU); use_failed: train on the transitions
     that ended in failure too (their x_next is a draw of the same dynamics).
     """
@@ -83,6 +86,7 @@ class GPConfig:
     jitter: float = 1e-6
     min_noise_var: float = 1e-4
     chunk: int = 1024
+    solver: str = "cholesky"
     query_block: int = 2048
     use_failed: bool = True
     cell_quantile: float = 0.9
@@ -92,6 +96,8 @@ class GPConfig:
             raise ModelInputError(f"gp: hyper_mode = {self.hyper_mode!r} is not one of {HYPER_MODES}")
         if self.neighbor_mode not in NEIGHBOR_MODES:
             raise ModelInputError(f"gp: neighbor_mode = {self.neighbor_mode!r} is not one of {NEIGHBOR_MODES}")
+        if self.solver not in SOLVERS:
+            raise ModelInputError(f"gp: solver = {self.solver!r} is not one of {SOLVERS}")
         if self.search not in ("grid", "brute"):
             raise ModelInputError(f"gp: search = {self.search!r} is not one of ('grid', 'brute')")
         for name in ("k", "num_anchors", "fit_neighborhoods", "chunk", "anchor_chunk", "query_block"):
@@ -187,6 +193,37 @@ def tri_inv(L: jax.Array, leaf: int = 7) -> jax.Array:
     return jnp.concatenate([top, jnp.concatenate([low, d_inv], axis=-1)], axis=-2)
 
 
+def inv_quad_form(A: jax.Array, b: jax.Array, block: int = 16) -> jax.Array:
+    """b^T A^-1 b (..., r, r) for A (..., n, n) positive definite and b (..., n, r), without a factor.
+
+    Block Cholesky elimination of [A | b]: ``block`` rows at a time are factored by substitution
+    written out row by row (elementwise work over the batch), and the rest of the matrix is updated
+    by one matrix product; after the last block the accumulated products of the eliminated right-hand
+    sides are b^T A^-1 b. Only batched matrix products and fused elementwise work, no LAPACK or
+    cuSOLVER call: on a GPU this runs at matrix-product speed where a batched Cholesky of 100 x 100
+    matrices does not (docs/BENCHMARKS.md); on the CPU LAPACK's Cholesky is faster.
+    """
+    n, r = A.shape[-1], b.shape[-1]
+    M = jnp.concatenate([A, b], axis=-1)
+    acc = jnp.zeros(b.shape[:-2] + (r, r), A.dtype)
+    while n > 0:
+        s = min(block, n)
+        rows: list[jax.Array] = []  # row p of the block's factor, from column p on
+        for i in range(s):
+            row = M[..., i, i:]
+            for p in range(i):
+                row = row - rows[p][..., i - p, None] * rows[p][..., i - p:]
+            rows.append(row * jax.lax.rsqrt(row[..., :1]))
+        W = jnp.stack([w[..., s - p:] for p, w in enumerate(rows)], axis=-2)  # L11^-1 [A12 | b1]
+        Wk, Wb = W[..., : n - s], W[..., n - s:]
+        acc = acc + jnp.swapaxes(Wb, -1, -2) @ Wb
+        if n == s:
+            break
+        M = M[..., s:, s:] - jnp.swapaxes(Wk, -1, -2) @ W  # the Schur complement, with its b
+        n -= s
+    return acc
+
+
 def factor(log_ls, log_sf2, log_sn2, X: jax.Array, jitter: float) -> jax.Array:
     """Lower Cholesky factor of K(X, X) + (sn2 + jitter) I, X (k, d)."""
     K = se_kernel(log_ls, log_sf2, X, X)
@@ -263,6 +300,9 @@ class LocalGP(ModelDims, TransitionModel):
     neighbor_mode: str = "particle"
     jitter: float = 1e-6
     chunk: int = 1024
+    # per-query solves of the "particle" mode (and single queries): "cholesky" (LAPACK / cuSOLVER) or
+    # "blocked" (inv_quad_form, matrix products only: the faster one on a GPU)
+    solver: str = "cholesky"
 
     model_type: ClassVar[str] = "gp"
 
@@ -270,6 +310,11 @@ class LocalGP(ModelDims, TransitionModel):
         if mode not in NEIGHBOR_MODES:
             raise ModelInputError(f"gp: neighbor_mode = {mode!r} is not one of {NEIGHBOR_MODES}")
         return dataclasses.replace(self, neighbor_mode=mode)
+
+    def with_solver(self, solver: str) -> LocalGP:
+        if solver not in SOLVERS:
+            raise ModelInputError(f"gp: solver = {solver!r} is not one of {SOLVERS}")
+        return dataclasses.replace(self, solver=solver)
 
     # -- static config for checkpoints -----------------------------------------------------------
     def static_config(self) -> dict[str, Any]:
@@ -313,11 +358,16 @@ class LocalGP(ModelDims, TransitionModel):
             k = X.shape[0]
             ks = se_kernel(ls, sf, z[None], X)[0]
             b = jnp.stack([ks, y], axis=1)
-            A = jnp.block([[se_kernel(ls, sf, X, X) + (jnp.exp(sn) + self.jitter) * jnp.eye(k, dtype=X.dtype), b],
-                           [b.T, _AUGMENT * jnp.eye(2, dtype=X.dtype)]])
-            L = jnp.linalg.cholesky(A)
-            v, w = L[k, :k], L[k + 1, :k]
-            return v @ w, jnp.maximum(jnp.exp(sf) - v @ v, 0.0) + jnp.exp(sn)
+            K = se_kernel(ls, sf, X, X) + (jnp.exp(sn) + self.jitter) * jnp.eye(k, dtype=X.dtype)
+            if self.solver == "blocked":
+                q = inv_quad_form(K, b)  # [[ks K^-1 ks, ks K^-1 y], ...]
+                vv, vw = q[0, 0], q[0, 1]
+            else:
+                A = jnp.block([[K, b], [b.T, _AUGMENT * jnp.eye(2, dtype=X.dtype)]])
+                L = jnp.linalg.cholesky(A)
+                v, w = L[k, :k], L[k + 1, :k]
+                vv, vw = v @ v, v @ w
+            return vw, jnp.maximum(jnp.exp(sf) - vv, 0.0) + jnp.exp(sn)
 
         return jax.vmap(one)(h.log_ls, h.log_sf2, h.log_sn2, Y.T)
 
@@ -472,7 +522,7 @@ def fit_gp(batch: TransitionBatch, cfg: GPConfig | dict | None = None, *, key: j
                  jnp.full((n,), math.log(cfg.init_signal_var), dtype),
                  jnp.full((n,), math.log(cfg.init_noise_var), dtype))
     model = LocalGP(n=n, m=m, index_spec=spec, k=cfg.k, hyper_mode="global", neighbor_mode=cfg.neighbor_mode,
-                    jitter=cfg.jitter, chunk=cfg.chunk)
+                    jitter=cfg.jitter, chunk=cfg.chunk, solver=cfg.solver)
     params = GPParams(norm, index, targets, h0)
     info: dict[str, Any] = dict(n_train=n_rows, index=spec.to_dict(), build_s=round(time.monotonic() - t0, 3))
 

@@ -21,6 +21,10 @@ planner:                     # shared by both planners, on top of their presets 
 env_by_algorithm:            # per-algorithm env overrides (the same system; the env's candidate sampler)
   robust:
     noiseless_candidate_fraction: 1.0   # ROBUST's candidate torques within the noiseless |u| <= 2 N m
+    quadrature_points: 1     # exact for those torques (p_s is one simulated step's 0/1): 8 points did 8x the work
+models_by_algorithm:         # per-algorithm overrides of the models node
+  robust:
+    num_moment_samples: 1    # a noiseless torque's draws are all equal: one gives the same predictive mean
 planner_by_algorithm:        # per-algorithm overrides
   robust:
     particles: 50            # and 8 particles behind the candidate filter: 2.5x cheaper expansions (docs/acrobot.md)
