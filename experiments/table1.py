@@ -267,16 +267,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     (out / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(c)))
     built: dict[str, tuple[Any, dict[str, Any]]] = {}
 
-    def model_for(a: str):
-        """The algorithm's model: ``models`` with ``experiment.models_by_algorithm.<a>`` on top, built once."""
+    def model_for(a: str, env_a, params_a):
+        """The algorithm's model: ``models`` with ``experiment.models_by_algorithm.<a>`` on top, on the
+        algorithm's env (the analytic models are the env's own: its overrides apply to them), built once."""
         node = algorithm_models_node(c, a)
-        d = config_digest(node)
+        d = config_digest(dict(models=node, env=algorithm_env_node(c, a)))
         if d not in built:
-            built[d] = build_model(model_spec(node), env, params, progress=bool(exp.get("progress", True)))
+            built[d] = build_model(model_spec(node), env_a, params_a, progress=bool(exp.get("progress", True)))
         return node, built[d][0]
 
-    built[config_digest(c["models"])] = build_model(spec, env, params, progress=bool(exp.get("progress", True)))
-    model_info = built[config_digest(c["models"])][1]
+    base = config_digest(dict(models=c["models"], env=c["env"]))
+    built[base] = build_model(spec, env, params, progress=bool(exp.get("progress", True)))
+    model_info = built[base][1]
     write_json(out / "model_info.json", jsonable(dict(kind=c["models"]["kind"], **model_info)))
     dev = jax.devices()[0]
     print(f"table1: env {env.name}, model {c['models']['kind']}, {exp['trials']} trials x {algorithms}, "
@@ -288,7 +290,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         env_node = algorithm_env_node(c, a)
         env_a = env if env_node == c["env"] else env_from_config(env_node)
         params_a = params if env_a is env else env_a.default_params()
-        models_node, model = model_for(a)
+        models_node, model = model_for(a, env_a, params_a)
         key = config_digest(dict(planner=planners[a].__dict__ | {"seed": None}, env=env_node, model=models_node,
                            rollouts=exp["rollouts"], reach_radius=reach_radius(exp, params), seed=exp["seed"]))
         try:
