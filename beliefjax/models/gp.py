@@ -63,8 +63,8 @@ class GPConfig:
     variance (normalised units; keeps float32 factorisations stable where the data is noiseless);
     chunk: queries per bounded batch of per-particle GP solves; solver: how a per-query GP solve is done,
     "cholesky" (LAPACK / cuSOLVER, the faster one on a CPU) or "blocked" (``inv_quad_form``, matrix
-    products only, the faster one on a GPU), the same numbers to float32 rounding; query_block: queries per bounded batch of
-    the neighbour search (larger on a GPU); use_failed: train on the transitions
+    products only, the faster one on a GPU), the same numbers to float32 rounding; query_block: queries
+    per bounded batch of the neighbour search (larger on a GPU); use_failed: train on the transitions
     that ended in failure too (their x_next is a draw of the same dynamics).
     """
 
