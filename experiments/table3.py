@@ -82,7 +82,8 @@ def model_spec(mcfg: dict[str, Any]) -> ModelSpec:
         if not mcfg.get(k) or not Path(mcfg[k]).is_file():
             raise ValueError(f"table3: models.{k} = {mcfg.get(k)!r} is not a file (python -m beliefjax.train ...; "
                              f"docs/hand.md)")
-    return ModelSpec(transition=str(mcfg["checkpoint"]), validity=str(mcfg["classifier_checkpoint"]))
+    return ModelSpec(transition=str(mcfg["checkpoint"]), validity=str(mcfg["classifier_checkpoint"]),
+                     neighbor_mode=mcfg.get("neighbor_mode"))
 
 
 def planner_config(node: dict[str, Any], algorithm: str, exp: dict[str, Any]) -> PlannerConfig:

@@ -62,8 +62,9 @@ class GPConfig:
     jitter: added to the diagonal besides the noise; min_noise_var: lower bound of the noise
     variance (normalised units; keeps float32 factorisations stable where the data is noiseless);
     chunk: queries per bounded batch of per-particle GP solves; solver: how a per-query GP solve is done,
-    "cholesky" (LAPACK / cuSOLVER, the faster one on a CPU) or "blocked" (``inv_quad_form``, matrix
-    products only, the faster one on a GPU), the same numbers to float32 rounding; query_block: queries
+    "cholesky" (LAPACK / cuSOLVER; 2.1x the other on the 2-core CPU) or "blocked" (``inv_quad_form``,
+    matrix products only, meant for GPUs; not yet timed on one), the same numbers to float32 rounding;
+    query_block: queries
     per bounded batch of the neighbour search (larger on a GPU); use_failed: train on the transitions
     that ended in failure too (their x_next is a draw of the same dynamics).
     """
@@ -200,8 +201,10 @@ def inv_quad_form(A: jax.Array, b: jax.Array, block: int = 16) -> jax.Array:
     written out row by row (elementwise work over the batch), and the rest of the matrix is updated
     by one matrix product; after the last block the accumulated products of the eliminated right-hand
     sides are b^T A^-1 b. Only batched matrix products and fused elementwise work, no LAPACK or
-    cuSOLVER call: on a GPU this runs at matrix-product speed where a batched Cholesky of 100 x 100
-    matrices does not (docs/BENCHMARKS.md); on the CPU LAPACK's Cholesky is faster.
+    cuSOLVER call, so on a GPU it should run at matrix-product speed, where the batched Cholesky of
+    the per-particle path reached 1.75e6 particle-steps/s on an H200 (docs/BENCHMARKS.md); it has not
+    been timed on a GPU yet (``benchmarks/device_all.sh solvers``). On the CPU LAPACK's Cholesky is
+    2.1x faster (7,560 against 16,017 matrices 100 x 100 per second).
     """
     n, r = A.shape[-1], b.shape[-1]
     M = jnp.concatenate([A, b], axis=-1)
@@ -301,7 +304,7 @@ class LocalGP(ModelDims, TransitionModel):
     jitter: float = 1e-6
     chunk: int = 1024
     # per-query solves of the "particle" mode (and single queries): "cholesky" (LAPACK / cuSOLVER) or
-    # "blocked" (inv_quad_form, matrix products only: the faster one on a GPU)
+    # "blocked" (inv_quad_form, matrix products only, meant for GPUs)
     solver: str = "cholesky"
 
     model_type: ClassVar[str] = "gp"
