@@ -37,7 +37,8 @@ def test_knn_matches_ckdtree_x64(x64, kind, opts):
     rng = np.random.default_rng(0)
     pts, k = _data(rng), 15
     q = _queries(rng, pts)
-    spec, index = build_index(pts, k, kind=kind, **opts)
+    spec, index = build_index(pts, k, kind=kind, brute_above=10.0, **opts)  # the grid itself, never replaced
+    assert spec.kind == kind
     d2, pos = jax.jit(lambda i, z: knn(spec, i, z, k))(index, jnp.asarray(q))
     ref_d, ref_i = cKDTree(pts).query(q, k=k)
     np.testing.assert_allclose(np.sqrt(np.asarray(d2)), ref_d, rtol=1e-12, atol=1e-12)
@@ -71,3 +72,22 @@ def test_knn_bad_input():
         build_index(bad, 5)
     with pytest.raises(ValueError, match="must be \\(N, d\\)"):
         build_index(pts[:, 0], 5)
+
+
+def test_clustered_points_get_the_brute_force_index():
+    """A grid whose busiest neighbourhood holds a large share of the points (clustered data: most points
+    in one small blob, a sparse rest) would read that share for every query; build_index returns the
+    brute-force index then, uniform points keep the grid, and both answer exactly."""
+    rng = np.random.default_rng(0)
+    uniform = rng.uniform(-1, 1, (20_000, 3))
+    clustered = np.concatenate([0.01 * rng.normal(size=(15_000, 3)), rng.uniform(-1, 1, (5_000, 3))])
+    q = rng.uniform(-0.5, 0.5, (64, 3))
+    for pts, want in ((uniform, "grid"), (clustered, "brute")):
+        spec, index = build_index(pts.astype(np.float32), 16)
+        assert spec.kind == want
+        _, pos = knn(spec, index, jnp.asarray(q, jnp.float32), 16)
+        got = np.sort(np.asarray(index.order)[np.asarray(pos)], axis=1)
+        _, ref = cKDTree(pts.astype(np.float32)).query(q.astype(np.float32), k=16)
+        assert np.mean(np.all(got == np.sort(ref, axis=1), axis=1)) > 0.98  # float32 ties aside
+    spec, _ = build_index(clustered.astype(np.float32), 16, brute_above=10.0)
+    assert spec.kind == "grid"  # the rule can be turned off

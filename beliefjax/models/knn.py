@@ -88,13 +88,19 @@ class NeighborIndex:
 def build_index(points, k: int, *, kind: str = "grid", cell_quantile: float = 0.9, cell_scale: float = 1.0,
                 max_discrete: int = 64, max_cap: int = 4096, levels: int = 2, block: int = 8192,
                 query_block: int = 2048, fallback_chunk: int = 512, max_cells: int | None = None,
-                seed: int = 0) -> tuple[IndexSpec, NeighborIndex]:
+                seed: int = 0, brute_above: float = 0.125) -> tuple[IndexSpec, NeighborIndex]:
     """Build a neighbour index over ``points`` (N, d) for searches of ``k`` neighbours.
 
     The grid's cell width along continuous dimensions is ``cell_scale`` times the ``cell_quantile``
     of the k-th neighbour distance of a sample of the points (measured with scipy's cKDTree, host
     side). Dimensions with at most ``max_discrete`` distinct values spaced wider than twice that get
     one cell per value and are searched only in the query's own cell (ring 0).
+
+    Clustered points defeat a grid: where a few cells hold thousands of points, every query reads
+    its whole neighbourhood of cells at the largest cell's size. When one query would read more than
+    ``brute_above`` of all N points (slots at the first level), the brute-force index is returned
+    instead: on the hand's 500,000 transitions the grid read 110,592 slots per query and answered
+    500 queries in 31 s, brute force in 1.9 s (2-core CPU); point2d's grid reads about 2 % of N.
     """
     pts = np.asarray(points)
     if pts.ndim != 2:
@@ -105,15 +111,26 @@ def build_index(points, k: int, *, kind: str = "grid", cell_quantile: float = 0.
         bad = int(np.sum(~np.all(np.isfinite(pts), axis=1)))
         raise ValueError(f"knn: {bad} of {n} points have NaN or inf coordinates")
     if kind == "brute":
-        spec = IndexSpec(kind="brute", block=block, query_block=query_block, fallback_chunk=fallback_chunk,
-                         levels=0)
-        index = NeighborIndex(jnp.asarray(pts), jnp.arange(n, dtype=jnp.int32), jnp.zeros((1,), jnp.int32),
-                              jnp.full((d, 1), jnp.inf, pts.dtype))
-        return spec, index
+        return _brute(pts, block, query_block, fallback_chunk)
     if kind != "grid":
         raise ValueError(f"knn: kind {kind!r} is not one of 'grid', 'brute'")
+    return _grid(pts, k, cell_quantile, cell_scale, max_discrete, max_cap, levels, block, query_block, fallback_chunk,
+                 max_cells, seed, brute_above)
 
+
+def _brute(pts: np.ndarray, block: int, query_block: int, fallback_chunk: int) -> tuple[IndexSpec, NeighborIndex]:
+    n, d = pts.shape
+    spec = IndexSpec(kind="brute", block=block, query_block=query_block, fallback_chunk=fallback_chunk, levels=0)
+    index = NeighborIndex(jnp.asarray(pts), jnp.arange(n, dtype=jnp.int32), jnp.zeros((1,), jnp.int32),
+                          jnp.full((d, 1), jnp.inf, pts.dtype))
+    return spec, index
+
+
+def _grid(pts, k, cell_quantile, cell_scale, max_discrete, max_cap, levels, block, query_block, fallback_chunk,
+          max_cells, seed, brute_above) -> tuple[IndexSpec, NeighborIndex]:
     from scipy.spatial import cKDTree
+
+    n, d = pts.shape
 
     rng = np.random.default_rng(seed)
     sample = pts[rng.choice(n, size=min(n, 2048), replace=False)].astype(np.float64)
@@ -171,6 +188,9 @@ def build_index(points, k: int, *, kind: str = "grid", cell_quantile: float = 0.
                                 for j in range(d) if j != strip]))
         cap = int(min(max(int(window.max()), 1), max_cap))
         caps.append(max(cap, -(-k // n_strips)))  # every level must offer at least k slots
+    strips0 = int(np.prod([2 * min(rings[j], shape[j] - 1) + 1 for j in range(d) if j != strip and rings[j] > 0]))
+    if strips0 * caps[0] > brute_above * n:
+        return _brute(pts, block, query_block, fallback_chunk)
     width = max(max(len(e) for e in edges), 1)
     edge_arr = np.full((d, width), np.inf, pts.dtype)
     for j, e in enumerate(edges):
