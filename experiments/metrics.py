@@ -107,3 +107,14 @@ def run_trials(tdir: Path, digest: str, trials: int, run_one: Any, *, desc: str,
                         reached=f"{np.mean([r['reached_rate'] for r in done]):.2f}" if done else "-")
     bar.close()
     return records
+
+
+def run_algorithms(out: Path, algorithms: Any, trials: int, setup: Any, *, names: dict[str, str],
+                   progress: bool = True) -> dict[str, list[dict]]:
+    """``run_trials`` for each algorithm in turn, its trials under ``out/trials/<algorithm>``:
+    ``setup(a)`` returns the algorithm's ``(digest, run_one)``. Raises ``ValueError`` as ``run_trials``."""
+    records: dict[str, list[dict]] = {}
+    for a in algorithms:
+        digest, run_one = setup(a)
+        records[a] = run_trials(out / "trials" / a, digest, trials, run_one, desc=names[a], progress=progress)
+    return records

@@ -42,7 +42,7 @@ from beliefjax.io import jsonable, write_json
 from beliefjax.pipeline import ModelSpec, build_model, config_digest, plan_and_rollout
 from beliefjax.planner import PlannerConfig, from_dict
 from beliefjax.viz import figure3
-from experiments.metrics import TRIAL_FIELDS, aggregate, run_trials, trial_record, write_csv
+from experiments.metrics import TRIAL_FIELDS, aggregate, run_algorithms, trial_record, write_csv
 
 HERE = Path(__file__).resolve().parent
 CONF_DIR = HERE / "conf"
@@ -284,22 +284,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"table1: env {env.name}, model {c['models']['kind']}, {exp['trials']} trials x {algorithms}, "
           f"time limit {exp['time_limit']} s, device {dev.platform} ({dev.device_kind}); out {out}", flush=True)
 
-    records: dict[str, list[dict[str, Any]]] = {}
-    t_start = time.monotonic()
-    for a in algorithms:
+    def setup(a: str):
         env_node = algorithm_env_node(c, a)
         env_a = env if env_node == c["env"] else env_from_config(env_node)
         params_a = params if env_a is env else env_a.default_params()
         models_node, model = model_for(a, env_a, params_a)
         key = config_digest(dict(planner=planners[a].__dict__ | {"seed": None}, env=env_node, model=models_node,
                            rollouts=exp["rollouts"], reach_radius=reach_radius(exp, params), seed=exp["seed"]))
-        try:
-            records[a] = run_trials(out / "trials" / a, key, exp["trials"],
-                                    lambda i: run_trial(model, env_a, params_a, planners[a], i, exp),  # noqa: B023
-                                    desc=NAMES[a], progress=exp.get("progress", True))
-        except ValueError as e:
-            print(f"error: {e}", file=sys.stderr)
-            return 2
+        return key, lambda i: run_trial(model, env_a, params_a, planners[a], i, exp)
+
+    t_start = time.monotonic()
+    try:
+        records = run_algorithms(out, algorithms, exp["trials"], setup, names=NAMES, progress=exp.get("progress", True))
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
 
     notes: list[str] = []
     columns = list(algorithms)

@@ -36,7 +36,7 @@ from beliefjax.pipeline import FIT_CLASSIFIER, FIT_GP, ModelSpec, build_model, c
 from beliefjax.planner import PlannerConfig, from_dict
 from beliefjax.planner.config import ALGORITHM_NAMES
 from beliefjax.viz import figure4
-from experiments.metrics import TRIAL_FIELDS, aggregate, run_trials, trial_record, write_csv
+from experiments.metrics import TRIAL_FIELDS, aggregate, run_algorithms, trial_record, write_csv
 
 CONF_DIR = Path(__file__).resolve().parent / "conf"
 
@@ -162,17 +162,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                                     config=c["models"], progress=bool(exp.get("progress", True)))
     write_json(out / "model_info.json", jsonable(dict(kind=c["models"]["kind"], **model_info)))
 
-    records: dict[str, list[dict[str, Any]]] = {}
-    for a in algorithms:
+    def setup(a: str):
         key = config_digest(dict(planner=planners[a].__dict__ | {"seed": None}, env=c["env"], model=c["models"],
                            rollouts=exp["rollouts"], reach_radius=exp["reach_radius"], seed=exp["seed"]))
-        try:
-            records[a] = run_trials(out / "trials" / a, key, exp["trials"],
-                                    lambda i: run_trial(model, env, params, planners[a], i, exp),  # noqa: B023
-                                    desc=ALGORITHM_NAMES[a], progress=exp.get("progress", True))
-        except ValueError as e:
-            print(f"error: {e}", file=sys.stderr)
-            return 2
+        return key, lambda i: run_trial(model, env, params, planners[a], i, exp)
+
+    try:
+        records = run_algorithms(out, algorithms, exp["trials"], setup, names=ALGORITHM_NAMES,
+                                 progress=exp.get("progress", True))
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
 
     summary = {a: aggregate(records[a], exp["time_marks"]) for a in algorithms}
     flat = [r for a in algorithms for r in records[a]]

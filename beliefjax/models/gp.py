@@ -62,7 +62,7 @@ class GPConfig:
     jitter: added to the diagonal besides the noise; min_noise_var: lower bound of the noise
     variance (normalised units; keeps float32 factorisations stable where the data is noiseless);
     chunk: queries per bounded batch of per-particle GP solves; solver: how a per-query GP solve is done,
-    "cholesky" (LAPACK / cuSOLVER; 2.1x the other on the 2-core CPU) or "blocked" (``inv_quad_form``,
+    "cholesky" (LAPACK / cuSOLVER; 2.0x the other on the 2-core CPU) or "blocked" (``inv_quad_form``,
     matrix products only, meant for GPUs; not yet timed on one), the same numbers to float32 rounding;
     query_block: queries
     per bounded batch of the neighbour search (larger on a GPU); use_failed: train on the transitions
@@ -204,7 +204,7 @@ def inv_quad_form(A: jax.Array, b: jax.Array, block: int = 16) -> jax.Array:
     cuSOLVER call, so on a GPU it should run at matrix-product speed, where the batched Cholesky of
     the per-particle path reached 1.75e6 particle-steps/s on an H200 (docs/BENCHMARKS.md); it has not
     been timed on a GPU yet (``benchmarks/device_all.sh solvers``). On the CPU LAPACK's Cholesky is
-    2.1x faster (7,560 against 16,017 matrices 100 x 100 per second).
+    2.0x faster (21,693 against 10,728 matrices 102 x 102 per second, ``benchmarks/bench_gp_bounds.py``).
     """
     n, r = A.shape[-1], b.shape[-1]
     M = jnp.concatenate([A, b], axis=-1)
