@@ -122,18 +122,23 @@ def mean_shift_mode(points: jax.Array, *, bandwidth: float | jax.Array, iteratio
     with the highest kernel density estimate wins. Weights are normalised in log space so that a
     seed far from every point still moves (no 0/0).
     """
-    m = points.shape[0]
+    m, g = points.shape
     h2 = 2.0 * jnp.asarray(bandwidth, points.dtype) ** 2
     idx = jnp.linspace(0, m - 1, max(num_seeds - 1, 0)).round().astype(jnp.int32)
     seeds = jnp.concatenate([jnp.mean(points, 0, keepdims=True), points[idx]], axis=0)
+    cols = points.T  # (g, M)
 
-    def shift(y):
-        logw = -jnp.sum((points - y) ** 2, -1) / h2
-        w = jax.nn.softmax(logw)
-        return w @ points
+    def sq_dist(ys):  # (S, M) squared distances of seeds ys (S, g) to the points
+        # Coordinate by coordinate: no trailing axis of size g in the (S, M, g) broadcast (4x faster
+        # on the CPU for g = 2 than the vmapped form).
+        return sum((cols[i][None, :] - ys[:, i, None]) ** 2 for i in range(g))
 
-    modes = jax.lax.fori_loop(0, iterations, lambda _, ys: jax.vmap(shift)(ys), seeds)
-    density = jax.vmap(lambda y: jnp.mean(jnp.exp(-jnp.sum((points - y) ** 2, -1) / h2)))(modes)
+    def shift(_, ys):
+        w = jax.nn.softmax(-sq_dist(ys) / h2, axis=-1)
+        return jnp.stack([jnp.sum(w * cols[i][None, :], axis=-1) for i in range(g)], axis=-1)
+
+    modes = jax.lax.fori_loop(0, iterations, shift, seeds)
+    density = jnp.mean(jnp.exp(-sq_dist(modes) / h2), axis=-1)
     best = jnp.argmax(density)
     return modes[best], density[best]
 

@@ -108,6 +108,8 @@ def build_model(spec: ModelSpec, env: Env, params: Any = None, *, batch: Transit
     else:
         tm, tp = _load(spec.transition, models.TransitionModel)
         info["checkpoint"] = str(spec.transition)
+    if isinstance(tm, models.LocalGP) and not tm.guide:
+        tm, tp = models.gp.with_guide(tm, tp)  # a checkpoint written before the guide cache existed
     if spec.neighbor_mode and isinstance(tm, models.LocalGP):
         tm = tm.with_neighbor_mode(spec.neighbor_mode)
     if spec.gp_solver and isinstance(tm, models.LocalGP):

@@ -5,6 +5,8 @@
     python benchmarks/bench_planner.py --model gp --checkpoint runs/models/gp/model.msgpack \
         --classifier runs/models/classifier/model.msgpack --batches 1 8 32 128
     python benchmarks/bench_planner.py --model gp --data data/point2d    # collect (if missing) and fit here
+    python benchmarks/bench_planner.py --model gp --checkpoint ... --classifier ... --batches 8 \
+        --candidate-means model guide     # candidates ordered by the GP's own mean, then by its guide
 
 Two comparisons, both measured in this run on this device:
 1. the planner expanding K = 1 (node, action) pair per step (Alg. 2 as written) against K pairs in
@@ -64,34 +66,47 @@ def build_model(args, env, params) -> BeliefModel:
 
 def bench_planner(model, env, params, args) -> list[dict]:
     rows = []
-    for k in args.batches:
-        times, its, exps, iters_s, exps_s, solved = [], [], [], [], [], 0
-        for seed in range(args.seeds):
-            cfg = PlannerConfig.preset("robust", delta=args.delta, kappa=0.9, goal_radius=0.08,
-                                       particles=args.particles, batch=k, capacity=args.capacity,
-                                       time_limit=args.time_limit,
-                                       stop_at_first_solution=True, seed=seed, sync_every=args.sync_every)
-            b0 = start_belief(env, params, cfg, key=jax.random.key(seed))
-            r = plan(model, env, b0, cfg, key=jax.random.key(seed))
-            if r.solved:
-                solved += 1
-                times.append(r.first_solution_time)
-            its.append(r.iterations)
-            exps.append(r.expansions)
-            iters_s.append(r.iterations / r.wall_time)
-            exps_s.append(r.expansions / r.wall_time)
-        row = dict(what="planner_first_solution", batch=k, particles=args.particles, seeds=args.seeds, solved=solved,
-                   first_solution_s_median=statistics.median(times) if times else None,
-                   first_solution_s_all=[round(t, 3) for t in times], iterations_median=statistics.median(its),
-                   expansions_median=statistics.median(exps), iterations_per_s=statistics.median(iters_s),
-                   expansions_per_s=statistics.median(exps_s), compile_s=round(r.compile_time, 2))
-        rows.append(row)
-        print(json.dumps(row), flush=True)
-    base = rows[0]["first_solution_s_median"]
-    for row in rows[1:]:
-        if base and row["first_solution_s_median"]:
-            print(f"K={row['batch']}: first solution {row['first_solution_s_median']:.2f} s vs K={rows[0]['batch']} "
-                  f"{base:.2f} s -> {base / row['first_solution_s_median']:.2f}x")
+    for cm in args.candidate_means:
+        for k in args.batches:
+            times, its, exps, iters_s, exps_s, solved = [], [], [], [], [], 0
+            for seed in range(args.seeds):
+                cfg = PlannerConfig.preset("robust", delta=args.delta, kappa=0.9, goal_radius=0.08,
+                                           particles=args.particles, batch=k, capacity=args.capacity,
+                                           time_limit=args.time_limit, candidate_means=cm,
+                                           stop_at_first_solution=True, seed=seed, sync_every=args.sync_every)
+                b0 = start_belief(env, params, cfg, key=jax.random.key(seed))
+                r = plan(model, env, b0, cfg, key=jax.random.key(seed))
+                if r.solved:
+                    solved += 1
+                    times.append(r.first_solution_time)
+                its.append(r.iterations)
+                exps.append(r.expansions)
+                iters_s.append(r.iterations / r.wall_time)
+                exps_s.append(r.expansions / r.wall_time)
+            row = dict(what="planner_first_solution", batch=k, candidate_means=cm, particles=args.particles,
+                       seeds=args.seeds, solved=solved,
+                       first_solution_s_median=statistics.median(times) if times else None,
+                       first_solution_s_all=[round(t, 3) for t in times], iterations_median=statistics.median(its),
+                       expansions_median=statistics.median(exps), iterations_per_s=statistics.median(iters_s),
+                       expansions_per_s=statistics.median(exps_s), compile_s=round(r.compile_time, 2))
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+
+    def med(cm, k):
+        return next((r["first_solution_s_median"] for r in rows if r["candidate_means"] == cm and r["batch"] == k),
+                    None)
+
+    for row in rows:
+        cm, k, t = row["candidate_means"], row["batch"], row["first_solution_s_median"]
+        bases = []
+        if k != args.batches[0]:
+            bases.append((f"K={args.batches[0]}", med(cm, args.batches[0])))
+        if cm != args.candidate_means[0]:
+            bases.append((f"candidate_means={args.candidate_means[0]}", med(args.candidate_means[0], k)))
+        for what, base in bases:
+            if base and t:
+                print(f"K={k}, candidate_means={cm}: first solution {t:.2f} s vs {what} {base:.2f} s -> "
+                      f"{base / t:.2f}x")
     return rows
 
 
@@ -157,6 +172,9 @@ def main(argv=None) -> int:
     ap.add_argument("--sync-every", type=int, default=4)
     ap.add_argument("--prop-reps", type=int, default=200)
     ap.add_argument("--skip-propagation", action="store_true")
+    ap.add_argument("--candidate-means", nargs="+", default=["guide"], choices=("guide", "model"),
+                    help="how candidates are ordered: the model's guide_mean (default) and / or its predictive "
+                         "mean; the first is the baseline of the others")
     args = ap.parse_args(argv)
     if args.delta is None:
         args.delta = 0.95 if args.env == "point2d_authors" else 0.99

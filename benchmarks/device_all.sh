@@ -70,10 +70,12 @@ for p in $parts; do
       timed timeout ${SOLVERS_MODELS_LIMIT:-200} python3 benchmarks/bench_models.py --gp-checkpoint $ck \
         --models gp-particle,gp-particle-blocked --query-block 65536 --gp-chunk ${GP_CHUNK:-32768} \
         --out "$OUT/bench_solvers.json" 2>&1 | tee "$OUT/bench_solvers.log"
-      for sv in cholesky blocked; do
-        timed timeout ${SOLVERS_PLANNER_LIMIT:-150} python3 benchmarks/bench_planner.py --model gp --checkpoint $ck \
-          --classifier $cl --gp-solver $sv --batches ${SOLVERS_BATCHES:-1 8 32 128} --seeds 3 --time-limit 10 \
-          --skip-propagation 2>&1 | tee "$OUT/bench_planner_$sv.log"
-      done ;;
+      # candidates ordered by the GP's guide (default) and, as the same-run baseline, by its own mean
+      timed timeout ${SOLVERS_PLANNER_LIMIT:-150} python3 benchmarks/bench_planner.py --model gp --checkpoint $ck \
+        --classifier $cl --batches ${SOLVERS_BATCHES:-1 8 32 128} --candidate-means guide model --seeds 3 \
+        --time-limit 10 --skip-propagation 2>&1 | tee "$OUT/bench_planner_cholesky.log"
+      timed timeout ${SOLVERS_PLANNER_LIMIT:-150} python3 benchmarks/bench_planner.py --model gp --checkpoint $ck \
+        --classifier $cl --gp-solver blocked --batches 8 --candidate-means model --seeds 3 --time-limit 10 \
+        --skip-propagation 2>&1 | tee "$OUT/bench_planner_blocked.log" ;;
   esac
 done

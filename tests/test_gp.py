@@ -247,3 +247,56 @@ def test_inv_quad_form_equals_solve(x64, n, block):
 def test_bad_solver():
     with pytest.raises(ModelInputError, match="solver = 'lu'"):
         fit_gp(make_batch(n=200), _cfg(solver="lu"), key=jax.random.key(0), progress=False)
+
+
+def test_guide_mean_is_the_anchor_gp(anchors_gp):
+    """``guide_mean`` is the nearest anchor's local GP: at an anchor it equals the query's own GP (same
+    neighbours, same hyperparameters); nearby it stays close to it; a model without the cache (a
+    checkpoint written before it existed) answers with ``predict``'s mean."""
+    import dataclasses
+
+    batch, (model, params, _) = anchors_gp
+    assert model.guide and params.guide.alpha.shape == (40, 2, K)
+    az = np.asarray(params.anchor_index.points)
+    xu = az * np.asarray(params.norm.in_std) + np.asarray(params.norm.in_mean)
+    xa, ua = jnp.asarray(xu[:, :2]), jnp.asarray(xu[:, 2:])
+    exact = jax.vmap(lambda x, u: model.predict(params, x, u)[0])(xa, ua)
+    guide = jax.vmap(lambda x, u: model.guide_mean(params, x, u))(xa, ua)
+    np.testing.assert_allclose(np.asarray(guide - xa), np.asarray(exact - xa), rtol=1e-3, atol=1e-5)
+    xs, us = _queries(batch, n=64, seed=7)
+    exact = jax.vmap(lambda x, u: model.predict(params, x, u)[0])(jnp.asarray(xs), jnp.asarray(us))
+    guide = jax.vmap(lambda x, u: model.guide_mean(params, x, u))(jnp.asarray(xs), jnp.asarray(us))
+    step = np.linalg.norm(np.asarray(exact) - xs, axis=1)
+    err = np.linalg.norm(np.asarray(guide - exact), axis=1)
+    assert np.median(err / step) < 0.1 and np.any(err > 1e-4), (np.median(err / step), err.max())
+    bare = dataclasses.replace(model, guide=False)
+    np.testing.assert_array_equal(
+        np.asarray(jax.vmap(lambda x, u: bare.guide_mean(params.replace(guide=None), x, u))(jnp.asarray(xs),
+                                                                                        jnp.asarray(us))),
+        np.asarray(exact))
+
+
+def test_checkpoint_without_guide_loads(anchors_gp, tmp_path):
+    """A checkpoint written before the guide cache (no ``guide`` field) loads, without the cache; the
+    pipeline adds it."""
+    import dataclasses
+
+    from flax import serialization
+
+    from beliefjax.models.gp import with_guide
+
+    batch, (model, params, _) = anchors_gp
+    old = dataclasses.replace(model, guide=False)
+    d = old.static_config()
+    del d["guide"]
+    old = type(model).from_static_config(d)
+    path = save(tmp_path / "old.msgpack", old, params.replace(guide=None))
+    raw = serialization.msgpack_restore(path.read_bytes())
+    del raw["params"]["guide"]  # as written before the field existed
+    path.write_bytes(serialization.msgpack_serialize(raw))
+    m2, p2 = load(path, expected="gp")
+    assert not m2.guide and p2.guide is None
+    m3, p3 = with_guide(m2, p2)
+    assert m3 == model
+    np.testing.assert_allclose(np.asarray(p3.guide.alpha), np.asarray(params.guide.alpha), rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(np.asarray(p3.guide.pos), np.asarray(params.guide.pos))

@@ -125,6 +125,7 @@ def test_standard_and_mean_only_are_configurations():
     (dict(kappa=1.01), "kappa"), (dict(particles=0), "particles"), (dict(capacity=1), "capacity"),
     (dict(time_limit=0), "time_limit"), (dict(algorithm="fast"), "algorithm"), (dict(batch=0), "batch"),
     (dict(selection_voronoi=1.5), "selection_voronoi"), (dict(selection_cost_weight=-1.0), "selection_cost_weight"),
+    (dict(candidate_means="exact"), "candidate_means"),
 ])
 def test_bad_configs_raise(bad, match):
     with pytest.raises(ValueError, match=match):

@@ -42,6 +42,12 @@ class TransitionModel(abc.ABC):
         """One draw of x_next (n,). ``particle`` is the particle's index in its belief (an ensemble
         uses member ``particle % E``; other models ignore it)."""
 
+    def guide_mean(self, params: Params, x: jax.Array, u: jax.Array) -> jax.Array:
+        """An estimate of the predictive mean of x_next (n,) for search guidance (the planner's action
+        ordering); never used to propagate. By default ``predict``'s mean; a model may answer cheaper
+        (the local GP reads its nearest anchor's solved GP)."""
+        return self.predict(params, x, u)[0]
+
     def sample_particles(self, params: Params, particles: jax.Array, u: jax.Array, *, key: jax.Array) -> jax.Array:
         """Eq. (4), Gamma(B_t, u): propagate every particle (M, n) through the model -> (M, n)."""
         m = particles.shape[0]

@@ -7,6 +7,7 @@ beliefjax version. ``load(path)`` returns a ready ``(model, params)``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -96,6 +97,12 @@ def load(path: str | os.PathLike, expected: str | type | tuple | None = None) ->
             want = ", ".join(e if isinstance(e, str) else e.__name__ for e in names)
             raise CheckpointError(f"{path}: checkpoint holds a {mtype!r} model ({cls.__name__}); expected {want}")
     model = cls.from_static_config(header["static"])
-    params = serialization.from_state_dict(model.params_template(), state)
+    template = model.params_template()
+    if dataclasses.is_dataclass(template) and isinstance(state, dict):
+        # Optional fields added after a checkpoint was written (absent there: None in the template).
+        for f in dataclasses.fields(template):
+            if getattr(template, f.name) is None:
+                state.setdefault(f.name, None)
+    params = serialization.from_state_dict(template, state)
     params = jax.tree.map(jnp.asarray, params)
     return model, params

@@ -145,12 +145,27 @@ class GPParams:
     targets: jax.Array
     hyper: GPHyper
     anchor_index: NeighborIndex | None = None
+    guide: GuideCache | None = None
 
     @staticmethod
-    def template(anchors: bool) -> GPParams:
+    def template(anchors: bool, guide: bool = False) -> GPParams:
         idx = NeighborIndex(None, None, None, None)
         return GPParams(Normalizer.template(), idx, None, GPHyper.template(),
-                        NeighborIndex(None, None, None, None) if anchors else None)
+                        NeighborIndex(None, None, None, None) if anchors else None,
+                        GuideCache(None, None) if guide else None)
+
+
+@struct.dataclass
+class GuideCache:
+    """Each anchor's own local GP, solved once: what ``LocalGP.guide_mean`` reads.
+
+    pos: (A, k) int32 index positions of the anchor's k nearest training inputs; alpha: (A, n, k)
+    ``(K + sn2 I)^-1 y`` on them with the anchor's hyperparameters, one row per output (anchor-index
+    order, as ``GPParams.hyper``).
+    """
+
+    pos: jax.Array
+    alpha: jax.Array
 
 
 # --------------------------------------------------------------------------------------------------
@@ -306,6 +321,8 @@ class LocalGP(ModelDims, TransitionModel):
     # per-query solves of the "particle" mode (and single queries): "cholesky" (LAPACK / cuSOLVER) or
     # "blocked" (inv_quad_form, matrix products only, meant for GPUs)
     solver: str = "cholesky"
+    # params hold a ``GuideCache`` (built by ``fit_gp`` in "anchors" mode, or by ``with_guide``)
+    guide: bool = False
 
     model_type: ClassVar[str] = "gp"
 
@@ -334,7 +351,7 @@ class LocalGP(ModelDims, TransitionModel):
         return cls(**d)
 
     def params_template(self) -> GPParams:
-        return GPParams.template(self.hyper_mode == "anchors")
+        return GPParams.template(self.hyper_mode == "anchors", self.guide)
 
     # -- one query --------------------------------------------------------------------------------
     def hyper_at(self, params: GPParams, z: jax.Array) -> GPHyper:
@@ -378,6 +395,26 @@ class LocalGP(ModelDims, TransitionModel):
         """(mean, var) of x_next, each (n,), for x (n,), u (m,); this query's own neighbours."""
         mean, var = self._predict_z(params, params.norm.inputs(x, u))
         return params.norm.next_state(x, mean, var)
+
+    def guide_mean(self, params: GPParams, x: jax.Array, u: jax.Array) -> jax.Array:
+        """A cheap estimate of the predictive mean of x_next (n,), for search guidance only.
+
+        The posterior mean of the nearest anchor's local GP (its neighbours, hyperparameters and
+        ``(K + sn2 I)^-1 y``, solved once in ``GuideCache``) at this query: no neighbour search over the
+        data and no factorisation, about 20x cheaper than ``predict`` on the CPU. Equal to ``predict``'s
+        mean at an anchor; elsewhere the query's own neighbourhood differs a little from its anchor's.
+        The planner orders candidate actions with it; propagation never uses it. Without a cache (a
+        "global" fit, or a checkpoint written before it existed) this is ``predict``'s mean.
+        """
+        if params.guide is None or self.hyper_mode != "anchors":
+            return self.predict(params, x, u)[0]
+        z = params.norm.inputs(x, u)
+        a = knn(self.anchor_spec, params.anchor_index, z, 1)[1][0]
+        X = params.index.points[params.guide.pos[a]]
+        h = jax.tree.map(lambda v: v[a], params.hyper)
+        mean = jax.vmap(lambda ls, sf, al: se_kernel(ls, sf, z[None], X)[0] @ al)(
+            h.log_ls, h.log_sf2, params.guide.alpha[a])
+        return params.norm.next_state(x, mean, jnp.zeros_like(mean))[0]
 
     def sample_next(self, params: GPParams, x, u, *, key, particle=0):
         mean, var = self.predict(params, x, u)
@@ -495,6 +532,43 @@ def _neighborhoods(model: LocalGP, params: GPParams, centers: np.ndarray, chunk:
     return jnp.concatenate(Xs), jnp.concatenate(Ys)
 
 
+@functools.partial(jax.jit, static_argnums=(0, 1))
+def _guide_chunk(spec: IndexSpec, k: int, index: NeighborIndex, targets: jax.Array, z: jax.Array, h: GPHyper,
+                 jitter: float):
+    """Neighbour positions (C, k) and ``(K + sn2 I)^-1 y`` (C, n, k) of anchors z (C, d) with hyper h."""
+    pos = knn(spec, index, z, k)[1]
+
+    def one(p, hh):
+        X, Y = index.points[p], targets[p]
+        return jax.vmap(lambda ls, sf, sn, y: jax.scipy.linalg.cho_solve(
+            (factor(ls, sf, sn, X, jitter), True), y))(hh.log_ls, hh.log_sf2, hh.log_sn2, Y.T)
+
+    return pos.astype(jnp.int32), jax.vmap(one)(pos, h)
+
+
+def with_guide(model: LocalGP, params: GPParams, chunk: int = 1024) -> tuple[LocalGP, GPParams]:
+    """``(model, params)`` with each anchor's local GP solved once (``GuideCache``), for
+    ``LocalGP.guide_mean``. "anchors" mode only; other models are returned unchanged."""
+    if model.hyper_mode != "anchors":
+        return model, params
+    a_z = params.anchor_index.points
+    chunk = min(chunk, a_z.shape[0])
+    pos, alpha = [], []
+    for i in range(0, a_z.shape[0], chunk):
+        rows = a_z[i:i + chunk]
+        n_real = rows.shape[0]
+        h = jax.tree.map(lambda v, i=i: v[i:i + chunk], params.hyper)
+        if n_real < chunk:  # pad: one compiled program for every chunk
+            pad = chunk - n_real
+            rows = jnp.concatenate([rows, jnp.repeat(rows[:1], pad, axis=0)])
+            h = jax.tree.map(lambda v, pad=pad: jnp.concatenate([v, jnp.repeat(v[:1], pad, axis=0)]), h)
+        p, al = _guide_chunk(model.index_spec, model.k, params.index, params.targets, rows, h, model.jitter)
+        pos.append(p[:n_real])
+        alpha.append(al[:n_real])
+    cache = GuideCache(jnp.concatenate(pos), jnp.concatenate(alpha))
+    return dataclasses.replace(model, guide=True), params.replace(guide=cache)
+
+
 def fit_gp(batch: TransitionBatch, cfg: GPConfig | dict | None = None, *, key: jax.Array,
            progress: bool = True) -> tuple[LocalGP, GPParams, dict[str, Any]]:
     """Build a local GP from transitions and fit its hyperparameters.
@@ -583,6 +657,9 @@ def fit_gp(batch: TransitionBatch, cfg: GPConfig | dict | None = None, *, key: j
         h_all = jax.tree.map(lambda *a: jnp.concatenate(a), *hs)
         params = params.replace(hyper=h_all, anchor_index=a_index)
         model = dataclasses.replace(model, hyper_mode="anchors", anchor_spec=a_spec)
+        t3 = time.monotonic()
+        model, params = with_guide(model, params)
+        info["guide_s"] = round(time.monotonic() - t3, 3)
         before, after = np.concatenate(before), np.concatenate(after)
         info["anchors"] = dict(anchors=len(a_z), steps=cfg.anchor_steps, lml_start=float(before.mean()),
                                lml_global=float(np.concatenate(at_global).mean()),

@@ -21,6 +21,7 @@ from flax import struct
 from beliefjax.dataclass_config import build
 
 ALGORITHMS = ("robust", "mean_only", "standard")
+CANDIDATE_MEANS = ("guide", "model")
 ALGORITHM_NAMES = {"robust": "ROBUST", "mean_only": "MEAN-ONLY", "standard": "STANDARD"}  # as the paper writes them
 
 
@@ -58,6 +59,8 @@ class PlannerConfig:
     iterations_per_call: int = _static(1)  # steps run inside one compiled call (a lax.fori_loop)
     sync_every: int = 8  # compiled calls between host checks of (solved, best cost)
     num_candidates: int = _static(8)  # candidate actions per node for a continuous action space
+    candidate_means: str = _static("guide")  # predicted child means that order candidates: "guide" (the
+    # model's cheap guide_mean) or "model" (its predictive mean); propagation always uses the model
     dominance_radius: float = _device(0.05)  # prune nodes dominated within this radius (0: off); see search.py
     dominance_slack: float = _device(0.005)  # ... allowing this much lower p_valid / p_success (sampling noise)
     dominance_spread_slack: float = _device(0.05)  # ... and this much (relative) larger spread
@@ -88,6 +91,8 @@ class PlannerConfig:
             v = getattr(self, f)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 bad(f, "must be an integer >= 1")
+        if self.candidate_means not in CANDIDATE_MEANS:
+            bad("candidate_means", f"is not one of {CANDIDATE_MEANS}")
         if self.capacity < 2:
             bad("capacity", "must be at least 2 (the root and one child)")
         if self.batch > self.capacity:

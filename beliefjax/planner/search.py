@@ -212,11 +212,12 @@ def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, s
 
     U is the discrete action set, or ``num_candidates`` actions drawn by ``env.sample_action`` (by
     default uniform in the box). Each candidate is scored by the heuristic of its predicted next
-    mean (the model's predictive mean at the belief mean), so that it is consumed best first (Alg. 2
-    line 10). With ``filter_candidates``, actions
-    whose expected p_valid (the mean classifier probability over ``filter_particles`` of the
-    particles) is below delta get an infinite score: their child would be pruned by line 17 anyway,
-    and propagating it is the expensive part.
+    mean at the belief mean, so that it is consumed best first (Alg. 2 line 10): the model's
+    ``guide_mean`` (``candidate_means = "guide"``; for the local GP its nearest anchor's solved GP,
+    about 20x cheaper than a query with its own neighbours) or its predictive mean ("model").
+    With ``filter_candidates``, actions whose expected p_valid (the mean classifier probability over
+    ``filter_particles`` of the particles) is below delta get an infinite score: their child would be
+    pruned by line 17 anyway, and propagating it is the expensive part.
     """
     space, model = problem.space, problem.model
     if space.discrete:
@@ -224,7 +225,11 @@ def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, s
     else:
         u = jax.vmap(lambda k: env.sample_action(problem.env_params, key=k))(
             jax.random.split(key, static.num_candidates))
-    pred = jax.vmap(lambda ui: model.transition.predict(model.transition_params, mean, ui)[0])(u)
+    tm, tp = model.transition, model.transition_params
+    if static.candidate_means == "guide":
+        pred = jax.vmap(lambda ui: tm.guide_mean(tp, mean, ui))(u)
+    else:
+        pred = jax.vmap(lambda ui: tm.predict(tp, mean, ui)[0])(u)
     h = heuristic(env, problem, pred)
     if static.filter_candidates:
         # The expectation over a fixed subset of the particles: the classifier over all M particles
