@@ -299,7 +299,9 @@ def _chunked(fn, q: jax.Array, chunk: int):
 def _fallback(fn, d2, pos, ok, chunk):
     """Re-search the queries with ``ok == False`` in chunks of ``chunk``, on the device."""
     q_count = ok.shape[0]
-    chunk = min(chunk, q_count)
+    # A few percent of the queries fail a level: a chunk of an eighth of them (at most ``chunk``) is
+    # usually one pass, and a small batch (the planner's K beliefs) re-searches one query, not all K.
+    chunk = min(chunk, max(1, -(-q_count // 8)))
 
     def cond(carry):
         return jnp.any(~carry[3])
@@ -315,8 +317,13 @@ def _fallback(fn, d2, pos, ok, chunk):
         pending = pending.at[idx].set(True, mode="drop")
         return d2, pos, ok, pending
 
-    d2, pos, ok, _ = jax.lax.while_loop(cond, body, (d2, pos, ok, ok))
-    return d2, pos, ok
+    def loop(d2, pos, ok):
+        d2, pos, ok, _ = jax.lax.while_loop(cond, body, (d2, pos, ok, ok))
+        return d2, pos, ok
+
+    # The loop behind a cond: with a single query XLA ran the loop's body once even when no query
+    # had failed (a brute-force search of every point, 4 ms on 500,000 points, every planner step).
+    return jax.lax.cond(jnp.all(ok), lambda *a: a, loop, d2, pos, ok)
 
 
 def _grid_level(spec: IndexSpec, level: int, k: int, index: NeighborIndex, q: jax.Array):

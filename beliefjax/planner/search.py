@@ -276,14 +276,31 @@ def skip_predicted_dominated(tree: Tree, cand: Candidates, sel: Selection, sp: S
                       cost=(nd.cost[nodes][:, None]
                             + jnp.linalg.norm(pred[..., :g] - nd.mean[nodes][:, None, :g], axis=-1))[..., None],
                       p_valid=col(nd.p_valid), p_success=col(nd.p_success), spread=col(nd.spread))
-    everyone = jax.tree.map(lambda v: v[None, None], Footprint.of(nd))
-    dom = jnp.any(tree.in_tree()[None, None] & dominance(everyone, bound, sp.dominance_radius, g, sp.dominance_slack,
-                                                        sp.dominance_spread_slack)[0], axis=-1)  # (K, A)
+    def dominated(p: int) -> jax.Array:  # (K, A): a node among the first p slots dominates the child
+        everyone = jax.tree.map(lambda v: v[None, None, :p], Footprint.of(nd))
+        return jnp.any((jnp.arange(p) < tree.size)[None, None] & dominance(
+            everyone, bound, sp.dominance_radius, g, sp.dominance_slack, sp.dominance_spread_slack)[0], axis=-1)
+
+    dom = over_prefix(tree, dominated)
     row = cand.h[nodes]
     skip = sel.valid[:, None] & dom & jnp.isfinite(row)
     skipped = jnp.sum(skip & (sel.occurrence == 0)[:, None], dtype=jnp.int32)  # each node counted once
     h = cand.h.at[jnp.where(sel.valid, nodes, c)].set(jnp.where(skip, jnp.inf, row), mode="drop")
     return cand.replace(h=h), skipped
+
+
+def over_prefix(tree: Tree, fn):
+    """``fn(p)`` for the smallest p of 1024, 4096, 16384, ..., capacity that holds the tree's nodes.
+
+    Nodes fill the slots from 0 (``tree.size``), so work over every node need not read the empty
+    slots: each p is one branch of a ``lax.switch`` (``fn`` must return the same shapes for every p).
+    """
+    c = tree.capacity
+    sizes = [p for p in (1024, 4096, 16384, 65536) if p < c] + [c]
+    if len(sizes) == 1:
+        return fn(c)
+    branch = jnp.searchsorted(jnp.asarray(sizes, jnp.int32), tree.size)
+    return jax.lax.switch(jnp.minimum(branch, len(sizes) - 1), [lambda p=p: fn(p) for p in sizes])
 
 
 def pick_actions(tree: Tree, cand: Candidates, sel: Selection) -> tuple[Candidates, jax.Array, jax.Array]:
@@ -357,11 +374,16 @@ def prune(tree: Tree, children: Nodes, pair: jax.Array, problem: Problem, sp: St
     ok_valid = finite & (children.p_valid >= sp.delta)
     ok_success = children.p_success >= sp.kappa
     ok_cost = children.cost + jnp.maximum(children.dist - problem.goal.radius, 0.0) < tree.sols.best_cost
-    everyone = jax.tree.map(lambda v: v[None], Footprint.of(tree.nodes))
     kids = jax.tree.map(lambda v: v[:, None], Footprint.of(children))
-    node_dom, child_dom = dominance(everyone, kids, sp.dominance_radius, g, sp.dominance_slack,
-                                    sp.dominance_spread_slack)  # (K, C) each
-    ok_dom = ~jnp.any(tree.in_tree()[None] & node_dom, axis=1)
+
+    def dominated(p: int):  # over the first p slots; the child's dominance padded to (K, C)
+        everyone = jax.tree.map(lambda v: v[None, :p], Footprint.of(tree.nodes))
+        node_dom, child_dom = dominance(everyone, kids, sp.dominance_radius, g, sp.dominance_slack,
+                                        sp.dominance_spread_slack)  # (K, p) each
+        in_tree = (jnp.arange(p) < tree.size)[None]
+        return ~jnp.any(in_tree & node_dom, axis=1), jnp.pad(child_dom, ((0, 0), (0, tree.capacity - p)))
+
+    ok_dom, child_dom = over_prefix(tree, dominated)
     keep = pair & ok_valid & ok_success & ok_cost & ok_dom
     return Verdict(finite, ok_valid, ok_success, ok_cost, ok_dom, keep, child_dom)
 
