@@ -243,22 +243,36 @@ def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, s
 
 def candidates(tree: Tree, sel: Selection, problem: Problem, sp: StepParams, *, static: StepStatic, env: Env,
                key: jax.Array) -> Candidates:
-    """Alg. 2 line 9: candidates for the selected nodes that have none yet (a node's first selection)."""
-    c, cand = tree.capacity, tree.cand
-    need = sel.valid & ~cand.ready[sel.nodes]
+    """Alg. 2 line 9: candidates for the selected nodes that have none yet (a node's first selection).
 
-    def generate(cd: Candidates) -> Candidates:
-        # Keyed by node, so that a node drawn twice generates the same candidates twice.
-        keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(sel.nodes)
-        u, h, pred = jax.vmap(lambda p, mu, kk: candidate_actions(problem, p, mu, sp, static=static, env=env,
-                                                                  key=kk))(
-            tree.nodes.particles[sel.nodes], tree.nodes.mean[sel.nodes], keys)
-        tgt = jnp.where(need, sel.nodes, c)
-        return cd.replace(u=cd.u.at[tgt].set(u, mode="drop"), h=cd.h.at[tgt].set(h, mode="drop"),
-                          pred=cd.pred.at[tgt].set(pred, mode="drop"), ready=cd.ready.at[tgt].set(True, mode="drop"))
+    Only those nodes are scored (about 5 of K = 8 on point2d; a node drawn twice once): they are
+    moved to the front and the first ``b`` rows are generated, b the smallest of 1, 2, 4, ..., K that
+    holds them (one branch of a ``lax.switch`` per size), so a step pays for the nodes it needs.
+    """
+    c, cand, batch = tree.capacity, tree.cand, sel.nodes.shape[0]
+    need = sel.valid & ~cand.ready[sel.nodes] & (sel.occurrence == 0)
+    n_need = jnp.sum(need, dtype=jnp.int32)
+    order = jnp.argsort(~need, stable=True)  # the nodes that need candidates first
+    sizes = sorted({min(2**i, batch) for i in range(batch.bit_length() + 1)})
 
-    # Only the small candidate arrays pass through the cond, never the particle store.
-    return jax.lax.cond(jnp.any(need), generate, lambda cd: cd, cand)
+    def generate(size: int):
+        def run(cd: Candidates) -> Candidates:
+            nodes = sel.nodes[order[:size]]
+            # Keyed by node, so that a node's candidates do not depend on the slot it was drawn in.
+            keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(nodes)
+            u, h, pred = jax.vmap(lambda p, mu, kk: candidate_actions(problem, p, mu, sp, static=static, env=env,
+                                                                      key=kk))(
+                tree.nodes.particles[nodes], tree.nodes.mean[nodes], keys)
+            tgt = jnp.where(jnp.arange(size) < n_need, nodes, c)
+            return cd.replace(u=cd.u.at[tgt].set(u, mode="drop"), h=cd.h.at[tgt].set(h, mode="drop"),
+                              pred=cd.pred.at[tgt].set(pred, mode="drop"),
+                              ready=cd.ready.at[tgt].set(True, mode="drop"))
+        return run
+
+    # Only the small candidate arrays pass through the switch, never the particle store.
+    branch = jnp.searchsorted(jnp.asarray(sizes, jnp.int32), n_need)  # the smallest size >= n_need
+    return jax.lax.switch(jnp.where(n_need > 0, branch + 1, 0),
+                          [lambda cd: cd] + [generate(b) for b in sizes], cand)
 
 
 def skip_predicted_dominated(tree: Tree, cand: Candidates, sel: Selection, sp: StepParams, *,
