@@ -224,6 +224,8 @@ def main(argv=None) -> int:
     ap.add_argument("--gp-chunk", type=int, default=2048, help="per-particle GP solves per bounded batch "
                     "(GPU: try 32768)")
     ap.add_argument("--query-block", type=int, default=2048, help="kNN queries per bounded batch (GPU: try 65536)")
+    ap.add_argument("--fallback-chunk", type=int, default=None,
+                    help="queries re-searched at once by a grid-search fallback level (default: the index's, 512)")
     ap.add_argument("--data", default=None, help="dataset directory (default: simulate point2d in memory)")
     ap.add_argument("--gp-checkpoint", default=None)
     ap.add_argument("--bnn-checkpoint", default=None)
@@ -285,8 +287,11 @@ def main(argv=None) -> int:
             n_train = len(batch.x)
             print(f"GP built on {n_train:,} transitions in {time.perf_counter() - t0:.1f} s "
                   f"(index {gp.index_spec.kind} {gp.index_spec.shape}, hyper {gp.hyper_mode})")
-        gp = dataclasses.replace(gp, chunk=args.gp_chunk,
-                                 index_spec=dataclasses.replace(gp.index_spec, query_block=args.query_block))
+        spec = dataclasses.replace(gp.index_spec, query_block=args.query_block)
+        if args.fallback_chunk:
+            spec = dataclasses.replace(spec, fallback_chunk=args.fallback_chunk)
+        gp = dataclasses.replace(gp, chunk=args.gp_chunk, index_spec=spec)
+        print(f"GP index: {spec.kind}, query_block {spec.query_block}, fallback_chunk {spec.fallback_chunk}")
         npgp = NumpyGP(gp, gp_params)
         # The numpy reference computes the same thing: check on a few particles.
         x0, u0 = parts[0, :4], np.broadcast_to(acts[0], (4, 2))

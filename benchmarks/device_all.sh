@@ -70,6 +70,10 @@ for p in $parts; do
       timed timeout ${SOLVERS_MODELS_LIMIT:-200} python3 benchmarks/bench_models.py --gp-checkpoint $ck \
         --models gp-particle,gp-particle-blocked --query-block 65536 --gp-chunk ${GP_CHUNK:-32768} \
         --out "$OUT/bench_solvers.json" 2>&1 | tee "$OUT/bench_solvers.log"
+      # the grid search's fallback re-searches 512 queries per loop turn by default: larger on a GPU
+      timed timeout ${SOLVERS_MODELS_LIMIT:-200} python3 benchmarks/bench_models.py --gp-checkpoint $ck \
+        --models gp-particle --query-block 65536 --gp-chunk ${GP_CHUNK:-32768} --fallback-chunk 16384 \
+        --out "$OUT/bench_solvers_fb16k.json" 2>&1 | tee "$OUT/bench_solvers_fb16k.log"
       # candidates ordered by the GP's guide (default) and, as the same-run baseline, by its own mean
       timed timeout ${SOLVERS_PLANNER_LIMIT:-150} python3 benchmarks/bench_planner.py --model gp --checkpoint $ck \
         --classifier $cl --batches ${SOLVERS_BATCHES:-1 8 32 128} --candidate-means guide model --seeds 3 \
