@@ -300,3 +300,18 @@ def test_checkpoint_without_guide_loads(anchors_gp, tmp_path):
     assert m3 == model
     np.testing.assert_allclose(np.asarray(p3.guide.alpha), np.asarray(params.guide.alpha), rtol=1e-5, atol=1e-6)
     np.testing.assert_array_equal(np.asarray(p3.guide.pos), np.asarray(params.guide.pos))
+
+
+def test_guide_in_chunks_equals_one_batch(anchors_gp):
+    """``with_guide`` over chunks smaller than the anchor count (the last one padded) gives the same
+    neighbours and, to float32 rounding, the same solves as one batch of every anchor."""
+    from beliefjax.models.gp import with_guide
+
+    _, (model, params, _) = anchors_gp
+    _, whole = with_guide(model, params.replace(guide=None), chunk=40)
+    for chunk in (7, 16):
+        _, part = with_guide(model, params.replace(guide=None), chunk=chunk)
+        np.testing.assert_array_equal(np.asarray(part.guide.pos), np.asarray(whole.guide.pos))
+        scale = float(np.abs(np.asarray(whole.guide.alpha)).max())
+        np.testing.assert_allclose(np.asarray(part.guide.alpha), np.asarray(whole.guide.alpha), rtol=0,
+                                   atol=1e-4 * scale)

@@ -532,18 +532,19 @@ def _neighborhoods(model: LocalGP, params: GPParams, centers: np.ndarray, chunk:
     return jnp.concatenate(Xs), jnp.concatenate(Ys)
 
 
-@functools.partial(jax.jit, static_argnums=(0, 1))
-def _guide_chunk(spec: IndexSpec, k: int, index: NeighborIndex, targets: jax.Array, z: jax.Array, h: GPHyper,
-                 jitter: float):
-    """Neighbour positions (C, k) and ``(K + sn2 I)^-1 y`` (C, n, k) of anchors z (C, d) with hyper h."""
-    pos = knn(spec, index, z, k)[1]
+@functools.partial(jax.jit, static_argnums=(0, 2))
+def _solve_anchors(model: LocalGP, params: GPParams, chunk: int) -> GuideCache:
+    """Each anchor's k neighbour positions (A, k) and ``(K + sn2 I)^-1 y`` (A, n, k) with its hyper."""
 
-    def one(p, hh):
-        X, Y = index.points[p], targets[p]
-        return jax.vmap(lambda ls, sf, sn, y: jax.scipy.linalg.cho_solve(
-            (factor(ls, sf, sn, X, jitter), True), y))(hh.log_ls, hh.log_sf2, hh.log_sn2, Y.T)
+    def one(p: GPParams, z, log_ls, log_sf2, log_sn2):
+        pos = knn(model.index_spec, p.index, z, model.k)[1]
+        X, Y = p.index.points[pos], p.targets[pos]
+        alpha = jax.vmap(lambda ls, sf, sn, y: jax.scipy.linalg.cho_solve(
+            (factor(ls, sf, sn, X, model.jitter), True), y))(log_ls, log_sf2, log_sn2, Y.T)
+        return pos.astype(jnp.int32), alpha
 
-    return pos.astype(jnp.int32), jax.vmap(one)(pos, h)
+    h = params.hyper
+    return GuideCache(*row_map(one, chunk)(params, params.anchor_index.points, h.log_ls, h.log_sf2, h.log_sn2))
 
 
 def with_guide(model: LocalGP, params: GPParams, chunk: int = 1024) -> tuple[LocalGP, GPParams]:
@@ -551,21 +552,7 @@ def with_guide(model: LocalGP, params: GPParams, chunk: int = 1024) -> tuple[Loc
     ``LocalGP.guide_mean``. "anchors" mode only; other models are returned unchanged."""
     if model.hyper_mode != "anchors":
         return model, params
-    a_z = params.anchor_index.points
-    chunk = min(chunk, a_z.shape[0])
-    pos, alpha = [], []
-    for i in range(0, a_z.shape[0], chunk):
-        rows = a_z[i:i + chunk]
-        n_real = rows.shape[0]
-        h = jax.tree.map(lambda v, i=i: v[i:i + chunk], params.hyper)
-        if n_real < chunk:  # pad: one compiled program for every chunk
-            pad = chunk - n_real
-            rows = jnp.concatenate([rows, jnp.repeat(rows[:1], pad, axis=0)])
-            h = jax.tree.map(lambda v, pad=pad: jnp.concatenate([v, jnp.repeat(v[:1], pad, axis=0)]), h)
-        p, al = _guide_chunk(model.index_spec, model.k, params.index, params.targets, rows, h, model.jitter)
-        pos.append(p[:n_real])
-        alpha.append(al[:n_real])
-    cache = GuideCache(jnp.concatenate(pos), jnp.concatenate(alpha))
+    cache = _solve_anchors(model, params.replace(guide=None), chunk)
     return dataclasses.replace(model, guide=True), params.replace(guide=cache)
 
 

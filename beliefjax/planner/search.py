@@ -14,6 +14,7 @@ case for any system).
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import jax
@@ -255,24 +256,21 @@ def candidates(tree: Tree, sel: Selection, problem: Problem, sp: StepParams, *, 
     order = jnp.argsort(~need, stable=True)  # the nodes that need candidates first
     sizes = sorted({min(2**i, batch) for i in range(batch.bit_length() + 1)})
 
-    def generate(size: int):
-        def run(cd: Candidates) -> Candidates:
-            nodes = sel.nodes[order[:size]]
-            # Keyed by node, so that a node's candidates do not depend on the slot it was drawn in.
-            keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(nodes)
-            u, h, pred = jax.vmap(lambda p, mu, kk: candidate_actions(problem, p, mu, sp, static=static, env=env,
-                                                                      key=kk))(
-                tree.nodes.particles[nodes], tree.nodes.mean[nodes], keys)
-            tgt = jnp.where(jnp.arange(size) < n_need, nodes, c)
-            return cd.replace(u=cd.u.at[tgt].set(u, mode="drop"), h=cd.h.at[tgt].set(h, mode="drop"),
-                              pred=cd.pred.at[tgt].set(pred, mode="drop"),
-                              ready=cd.ready.at[tgt].set(True, mode="drop"))
-        return run
+    def generate(size: int, cd: Candidates) -> Candidates:
+        if size == 0:
+            return cd
+        nodes = sel.nodes[order[:size]]
+        # Keyed by node, so that a node's candidates do not depend on the slot it was drawn in.
+        keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(nodes)
+        u, h, pred = jax.vmap(lambda p, mu, kk: candidate_actions(problem, p, mu, sp, static=static, env=env,
+                                                                  key=kk))(
+            tree.nodes.particles[nodes], tree.nodes.mean[nodes], keys)
+        tgt = jnp.where(jnp.arange(size) < n_need, nodes, c)
+        return cd.replace(u=cd.u.at[tgt].set(u, mode="drop"), h=cd.h.at[tgt].set(h, mode="drop"),
+                          pred=cd.pred.at[tgt].set(pred, mode="drop"), ready=cd.ready.at[tgt].set(True, mode="drop"))
 
     # Only the small candidate arrays pass through the switch, never the particle store.
-    branch = jnp.searchsorted(jnp.asarray(sizes, jnp.int32), n_need)  # the smallest size >= n_need
-    return jax.lax.switch(jnp.where(n_need > 0, branch + 1, 0),
-                          [lambda cd: cd] + [generate(b) for b in sizes], cand)
+    return by_size(n_need, [0] + sizes, generate, cand)
 
 
 def skip_predicted_dominated(tree: Tree, cand: Candidates, sel: Selection, sp: StepParams, *,
@@ -303,18 +301,23 @@ def skip_predicted_dominated(tree: Tree, cand: Candidates, sel: Selection, sp: S
     return cand.replace(h=h), skipped
 
 
+def by_size(n: jax.Array, sizes: list[int], fn, *operands):
+    """``fn(p, *operands)`` for the smallest p of the ascending static ``sizes`` with p >= n (the last
+    when none is): one ``lax.switch`` branch per size, so fixed-shape work scales with a traced count."""
+    if len(sizes) == 1:
+        return fn(sizes[0], *operands)
+    branch = jnp.minimum(jnp.searchsorted(jnp.asarray(sizes, jnp.int32), n), len(sizes) - 1)
+    return jax.lax.switch(branch, [functools.partial(fn, p) for p in sizes], *operands)
+
+
 def over_prefix(tree: Tree, fn):
     """``fn(p)`` for the smallest p of 1024, 4096, 16384, ..., capacity that holds the tree's nodes.
 
     Nodes fill the slots from 0 (``tree.size``), so work over every node need not read the empty
-    slots: each p is one branch of a ``lax.switch`` (``fn`` must return the same shapes for every p).
+    slots (``fn`` must return the same shapes for every p).
     """
     c = tree.capacity
-    sizes = [p for p in (1024, 4096, 16384, 65536) if p < c] + [c]
-    if len(sizes) == 1:
-        return fn(c)
-    branch = jnp.searchsorted(jnp.asarray(sizes, jnp.int32), tree.size)
-    return jax.lax.switch(jnp.minimum(branch, len(sizes) - 1), [lambda p=p: fn(p) for p in sizes])
+    return by_size(tree.size, [p for p in (1024, 4096, 16384, 65536) if p < c] + [c], fn)
 
 
 def pick_actions(tree: Tree, cand: Candidates, sel: Selection) -> tuple[Candidates, jax.Array, jax.Array]:
