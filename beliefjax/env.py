@@ -120,6 +120,15 @@ class Env(abc.ABC):
         """Dimensions of the state that the goal and obstacles are expressed in (a prefix of x)."""
         return self.state_dim
 
+    @property
+    def dominance_scale(self) -> tuple[float, ...]:
+        """Weight of each state coordinate (n,) in the distance of the planner's dominance pruning
+        (``PlannerConfig.dominance_radius`` is a radius in it): a node prunes another only where they
+        are this close. Default: 1 on the goal coordinates, 0 on the rest (beliefs that differ only in
+        the others count as the same state); a system whose other coordinates shape its future (the
+        hand's loads) weights them in."""
+        return (1.0,) * self.goal_dim + (0.0,) * (self.state_dim - self.goal_dim)
+
     # -- parameters --------------------------------------------------------------------------
     @abc.abstractmethod
     def default_params(self) -> Params:

@@ -423,6 +423,13 @@ def test_hydra_config_is_the_default_config():
     assert env.config == HandConfig()
 
 
+def test_dominance_weights_the_loads():
+    assert make_hand().dominance_scale == (1.0, 1.0, 50.0, 50.0)
+    assert make_hand(dominance_load_scale=0.0).dominance_scale == (1.0, 1.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="dominance_load_scale"):
+        make_hand(dominance_load_scale=-1.0)
+
+
 def test_config_errors_name_the_field():
     with pytest.raises(ValueError, match="unknown hand config field.*lamda"):
         beliefjax.make("hand", lamda=0.1)

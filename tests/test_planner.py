@@ -186,3 +186,21 @@ def test_default_selection_unchanged_by_the_new_settings():
     b, _, _ = _plan(env, max_iterations=30, num_candidates=8, batch=2, selection_voronoi=0.0,
                     selection_cost_weight=1.0)
     assert a.tree_size == b.tree_size and np.array_equal(a.tree_means, b.tree_means)
+
+
+def test_dominance_distance_weights_the_envs_coordinates():
+    """Dominance compares belief means in ``Env.dominance_scale``: by default the goal coordinates only;
+    the hand weights its loads in, so a squeeze (loads up, position nearly still) is not merged."""
+    from beliefjax.planner.search import Footprint, dominance
+
+    def fp(mean, cost):
+        one = jnp.asarray(1.0)
+        return Footprint(mean=jnp.asarray(mean), cost=jnp.asarray(cost), p_valid=one, p_success=one, spread=one)
+
+    parent, squeezed = fp([0.0, 0.0, 1.5, 1.5], 1.0), fp([0.1, 0.0, 1.514, 1.514], 1.1)
+    by_position, with_loads = (1.0, 1.0, 0.0, 0.0), (1.0, 1.0, 50.0, 50.0)
+    assert bool(dominance(parent, squeezed, 0.5, by_position)[0])
+    assert not bool(dominance(parent, squeezed, 0.5, with_loads)[0])
+    assert bool(dominance(parent, squeezed, 1.1, with_loads)[0])  # sqrt(0.1^2 + 2 (50 * 0.014)^2) = 0.997
+    assert not bool(dominance(parent, squeezed, 0.5, with_loads)[1])  # the costlier one never dominates
+    assert beliefjax.make("point2d").dominance_scale == (1.0, 1.0)

@@ -106,7 +106,7 @@ class PlanResult:
 
 def make_problem(model: BeliefModel, env: Env, env_params: Any, goal: Goal) -> Problem:
     return Problem(model=model, env_params=env_params, goal=goal, space=env.action_space(env_params),
-                   goal_dim=env.goal_dim)
+                   goal_dim=env.goal_dim, dominance_scale=env.dominance_scale)
 
 
 def planning_goal(env: Env, env_params: Any, config: PlannerConfig, goal: Goal | None = None) -> Goal:

@@ -40,6 +40,12 @@ class Problem:
     goal: Goal
     space: ActionSpace
     goal_dim: int = struct.field(pytree_node=False, default=0)
+    # weights of the state coordinates in dominance's distance (``Env.dominance_scale``); () = the goal's
+    dominance_scale: tuple[float, ...] = struct.field(pytree_node=False, default=())
+
+    @property
+    def scale(self) -> tuple[float, ...]:
+        return self.dominance_scale or (1.0,) * self.goal_dim
 
 
 @struct.dataclass
@@ -95,11 +101,14 @@ def spread(particles: jax.Array, goal_dim: int) -> jax.Array:
     return jnp.sqrt(jnp.mean(jnp.sum((p - jnp.mean(p, -2, keepdims=True)) ** 2, -1), -1))
 
 
-def dominance(a: Footprint, b: Footprint, radius: jax.Array, goal_dim: int,
+def dominance(a: Footprint, b: Footprint, radius: jax.Array, scale: tuple[float, ...],
               slack: jax.Array | float = 0.0, spread_slack: jax.Array | float = 0.0) -> tuple[jax.Array, jax.Array]:
     """``(a dominates b, b dominates a)``, broadcasting over the leading axes of a and b.
 
-    A node dominates another when its belief mean lies within ``radius`` of the other's and it is no
+    A node dominates another when its belief mean lies within ``radius`` of the other's, in the
+    distance that weights state coordinate d by ``scale[d]`` (``Env.dominance_scale``: the goal's
+    coordinates by default; a hand's loads too, since two beliefs at one position but different
+    loads have different futures), and it is no
     worse in any of cost-to-come, bottleneck p_valid, bottleneck p_success and spread: every
     continuation of the other is then at least as good from it. This is the pruning of the sparse tree
     planners (SST, DIRT) that Alg. 2 builds on, carried over to beliefs; without it a tree over a grid
@@ -110,7 +119,7 @@ def dominance(a: Footprint, b: Footprint, radius: jax.Array, goal_dim: int,
     alone keeps near-copies of a state apart.
     """
     # Summed coordinate by coordinate: no trailing axis of size g in the (.., C) broadcast (faster on CPU).
-    d2 = sum((a.mean[..., d] - b.mean[..., d]) ** 2 for d in range(goal_dim))
+    d2 = sum((w * (a.mean[..., d] - b.mean[..., d])) ** 2 for d, w in enumerate(scale) if w)
     close = (radius > 0) & (d2 <= radius**2)
 
     def no_worse(x: Footprint, y: Footprint):
@@ -274,7 +283,7 @@ def candidates(tree: Tree, sel: Selection, problem: Problem, sp: StepParams, *, 
 
 
 def skip_predicted_dominated(tree: Tree, cand: Candidates, sel: Selection, sp: StepParams, *,
-                             goal_dim: int) -> tuple[Candidates, jax.Array]:
+                             goal_dim: int, scale: tuple[float, ...]) -> tuple[Candidates, jax.Array]:
     """Drop candidates whose child is already dominated before it is propagated: ``(cand, skipped)``.
 
     A child's bottleneck p_valid and p_success can only fall below its parent's and its spread rarely
@@ -291,7 +300,7 @@ def skip_predicted_dominated(tree: Tree, cand: Candidates, sel: Selection, sp: S
     def dominated(p: int) -> jax.Array:  # (K, A): a node among the first p slots dominates the child
         everyone = jax.tree.map(lambda v: v[None, None, :p], Footprint.of(nd))
         return jnp.any((jnp.arange(p) < tree.size)[None, None] & dominance(
-            everyone, bound, sp.dominance_radius, g, sp.dominance_slack, sp.dominance_spread_slack)[0], axis=-1)
+            everyone, bound, sp.dominance_radius, scale, sp.dominance_slack, sp.dominance_spread_slack)[0], axis=-1)
 
     dom = over_prefix(tree, dominated)
     row = cand.h[nodes]
@@ -386,7 +395,6 @@ class Verdict:
 def prune(tree: Tree, children: Nodes, pair: jax.Array, problem: Problem, sp: StepParams) -> Verdict:
     """Alg. 2 line 17, and dominance: a child dominated by a node of the tree is pruned. Children whose
     particles are not finite (a model that returned NaN / inf) are pruned and counted apart."""
-    g = problem.goal_dim
     finite = jnp.all(jnp.isfinite(children.particles), axis=(1, 2)) & jnp.isfinite(children.cost)
     ok_valid = finite & (children.p_valid >= sp.delta)
     ok_success = children.p_success >= sp.kappa
@@ -395,7 +403,7 @@ def prune(tree: Tree, children: Nodes, pair: jax.Array, problem: Problem, sp: St
 
     def dominated(p: int):  # over the first p slots; the child's dominance padded to (K, C)
         everyone = jax.tree.map(lambda v: v[None, :p], Footprint.of(tree.nodes))
-        node_dom, child_dom = dominance(everyone, kids, sp.dominance_radius, g, sp.dominance_slack,
+        node_dom, child_dom = dominance(everyone, kids, sp.dominance_radius, problem.scale, sp.dominance_slack,
                                         sp.dominance_spread_slack)  # (K, p) each
         in_tree = (jnp.arange(p) < tree.size)[None]
         return ~jnp.any(in_tree & node_dom, axis=1), jnp.pad(child_dom, ((0, 0), (0, tree.capacity - p)))
@@ -444,7 +452,8 @@ def step(tree: Tree, problem: Problem, sp: StepParams, *, static: StepStatic, en
     cand = candidates(tree, sel, problem, sp, static=static, env=env, key=k_cand)
     skipped = jnp.zeros((), jnp.int32)
     if static.predict_dominance:
-        cand, skipped = skip_predicted_dominated(tree, cand, sel, sp, goal_dim=problem.goal_dim)
+        cand, skipped = skip_predicted_dominated(tree, cand, sel, sp, goal_dim=problem.goal_dim,
+                                                   scale=problem.scale)
     cand, u, pair = pick_actions(tree, cand, sel)
     tree = tree.replace(cand=cand, key=key)
     children = expand(tree, sel, u, problem, sp, static=static, env=env, key=k_prop)

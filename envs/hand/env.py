@@ -76,6 +76,10 @@ class HandConfig:
     # OBSTACLES_GOALS_4_6); the object's centre inside one is invalid for the planner and a failure in rollouts.
     obstacles: tuple[tuple[float, float, float], ...] = ()
     native_threads: int = 0  # threads of the native backend; 0: one per available core
+    # mm per N m: the loads' weight in the planner's dominance distance (Env.dominance_scale), so that
+    # beliefs at one position with different loads (a squeeze: 0.014 N m, 0.12 mm a step) are not merged;
+    # 50: a squeeze step counts as 0.7 mm. 0: position only.
+    dominance_load_scale: float = 50.0
 
     def __post_init__(self):
         def positive(name, integer=False):
@@ -92,7 +96,7 @@ class HandConfig:
         for name in ("object_radius", "lam", "grasp_target", "load_max", "prox_both", "prox_one", "drop_depth",
                      "goal_radius"):
             positive(name)
-        for name in ("servo_noise", "grasp_target_std"):
+        for name in ("servo_noise", "grasp_target_std", "dominance_load_scale"):
             if not isinstance(getattr(self, name), (int, float)) or getattr(self, name) < 0:
                 raise ValueError(f"hand: {name} = {getattr(self, name)!r} must be a number >= 0")
         for name in ("start_mean", "start_jitter", "plane_low", "plane_high", "goal_center", "command_range"):
@@ -246,6 +250,11 @@ class Hand(Env):
     @property
     def goal_dim(self) -> int:
         return 2
+
+    @property
+    def dominance_scale(self) -> tuple[float, ...]:
+        s = float(self.config.dominance_load_scale)
+        return (1.0, 1.0, s, s)
 
     # -- parameters ----------------------------------------------------------------------------
     def default_params(self) -> HandParams:

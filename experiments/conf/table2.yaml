@@ -14,3 +14,10 @@ defaults:
 # experiments/table2.py adds the package's configs (beliefjax/conf) to Hydra's search path.
 
 out: runs/table2/${env.name}_${models.kind}
+
+# K, the (node, action) pairs every planner expands per step (PlannerConfig.batch; K = 1 is Alg. 2 as
+# written). 6 is the fastest first solution on the 2-core CPU with the learned GP (docs/planner.md).
+planners:
+  standard: {batch: 6}
+  mean_only: {batch: 6}
+  robust: {batch: 6}
