@@ -58,7 +58,11 @@ def report(data_dir: str, model_dirs: list[str], classifier_dir: str | None, max
     idx = np.nonzero(keep)[0]
     x, u, y = (np.asarray(a)[idx] for a in (held.x, held.u, held.x_next))
     ok = ~np.asarray(held.failed)[idx]  # next states of failed steps are not what the models predict
-    for d in model_dirs:
+    names = [Path(d).name for d in model_dirs]
+    for d in model_dirs:  # keyed by the folder's name, or by its path where two names are alike
+        key = Path(d).name if names.count(Path(d).name) == 1 else str(d)
+        if key in ("regions", "classifier", "data", "rows"):
+            key = str(d)
         model, params = load_model(Path(d) / "model.msgpack")
         mean, var = predict_rows(model, params, x, u)
         rep = {}
@@ -70,7 +74,7 @@ def report(data_dir: str, model_dirs: list[str], classifier_dir: str | None, max
             rep[name] = dict(n=g["n"], within_1sigma=dict(zip(DIMS, g["per_dim"]["within_1sigma"])),
                              within_2sigma=dict(zip(DIMS, g["per_dim"]["within_2sigma"])),
                              rmse=dict(zip(DIMS, g["per_dim"]["rmse"])))
-        out[Path(d).name] = rep
+        out[key] = rep
     if classifier_dir:
         model, params = load_model(Path(classifier_dir) / "model.msgpack")
         f = jax.jit(jax.vmap(model.p_success, in_axes=(None, 0, 0)))
