@@ -204,3 +204,17 @@ def test_dominance_distance_weights_the_envs_coordinates():
     assert bool(dominance(parent, squeezed, 1.1, with_loads)[0])  # sqrt(0.1^2 + 2 (50 * 0.014)^2) = 0.997
     assert not bool(dominance(parent, squeezed, 0.5, with_loads)[1])  # the costlier one never dominates
     assert beliefjax.make("point2d").dominance_scale == (1.0, 1.0)
+
+
+def test_bad_dominance_scale_names_the_env():
+    from beliefjax.planner.loop import make_problem
+
+    class Lopsided(type(beliefjax.make("point2d"))):
+        @property
+        def dominance_scale(self):
+            return (1.0,)
+
+    env = Lopsided()
+    model, params = _setup(env)
+    with pytest.raises(ValueError, match="env 'point2d': dominance_scale \\(1.0,\\) must be 2"):
+        make_problem(model, env, params, env.goal(params))

@@ -105,8 +105,12 @@ class PlanResult:
 
 
 def make_problem(model: BeliefModel, env: Env, env_params: Any, goal: Goal) -> Problem:
+    scale = tuple(float(w) for w in env.dominance_scale)
+    if len(scale) != env.state_dim or not all(np.isfinite(w) and w >= 0 for w in scale) or not any(scale):
+        raise ValueError(f"env {env.name!r}: dominance_scale {scale} must be {env.state_dim} finite weights >= 0, "
+                         "not all 0 (one per state coordinate)")
     return Problem(model=model, env_params=env_params, goal=goal, space=env.action_space(env_params),
-                   goal_dim=env.goal_dim, dominance_scale=env.dominance_scale)
+                   goal_dim=env.goal_dim, dominance_scale=scale)
 
 
 def planning_goal(env: Env, env_params: Any, config: PlannerConfig, goal: Goal | None = None) -> Goal:
