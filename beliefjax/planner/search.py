@@ -39,13 +39,9 @@ class Problem:
     env_params: Any
     goal: Goal
     space: ActionSpace
+    # weights of the state coordinates in dominance's distance (``Env.dominance_scale``), one per coordinate
+    dominance_scale: tuple[float, ...] = struct.field(pytree_node=False)
     goal_dim: int = struct.field(pytree_node=False, default=0)
-    # weights of the state coordinates in dominance's distance (``Env.dominance_scale``); () = the goal's
-    dominance_scale: tuple[float, ...] = struct.field(pytree_node=False, default=())
-
-    @property
-    def scale(self) -> tuple[float, ...]:
-        return self.dominance_scale or (1.0,) * self.goal_dim
 
 
 @struct.dataclass
@@ -403,8 +399,8 @@ def prune(tree: Tree, children: Nodes, pair: jax.Array, problem: Problem, sp: St
 
     def dominated(p: int):  # over the first p slots; the child's dominance padded to (K, C)
         everyone = jax.tree.map(lambda v: v[None, :p], Footprint.of(tree.nodes))
-        node_dom, child_dom = dominance(everyone, kids, sp.dominance_radius, problem.scale, sp.dominance_slack,
-                                        sp.dominance_spread_slack)  # (K, p) each
+        node_dom, child_dom = dominance(everyone, kids, sp.dominance_radius, problem.dominance_scale,
+                                        sp.dominance_slack, sp.dominance_spread_slack)  # (K, p) each
         in_tree = (jnp.arange(p) < tree.size)[None]
         return ~jnp.any(in_tree & node_dom, axis=1), jnp.pad(child_dom, ((0, 0), (0, tree.capacity - p)))
 
@@ -453,7 +449,7 @@ def step(tree: Tree, problem: Problem, sp: StepParams, *, static: StepStatic, en
     skipped = jnp.zeros((), jnp.int32)
     if static.predict_dominance:
         cand, skipped = skip_predicted_dominated(tree, cand, sel, sp, goal_dim=problem.goal_dim,
-                                                   scale=problem.scale)
+                                                   scale=problem.dominance_scale)
     cand, u, pair = pick_actions(tree, cand, sel)
     tree = tree.replace(cand=cand, key=key)
     children = expand(tree, sel, u, problem, sp, static=static, env=env, key=k_prop)

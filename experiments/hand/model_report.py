@@ -59,9 +59,8 @@ def report(data_dir: str, model_dirs: list[str], classifier_dir: str | None, max
     x, u, y = (np.asarray(a)[idx] for a in (held.x, held.u, held.x_next))
     ok = ~np.asarray(held.failed)[idx]  # next states of failed steps are not what the models predict
     names = [Path(d).name for d in model_dirs]
-    for d in model_dirs:  # keyed by the folder's name, or by its path where two names are alike
-        key = Path(d).name if names.count(Path(d).name) == 1 else str(d)
-        if key in ("regions", "classifier", "data", "rows"):
+    for d, key in zip(model_dirs, names):  # keyed by folder name; by path where it is taken
+        if names.count(key) > 1 or key in ("data", "rows", "regions", "classifier"):
             key = str(d)
         model, params = load_model(Path(d) / "model.msgpack")
         mean, var = predict_rows(model, params, x, u)
