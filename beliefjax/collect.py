@@ -29,6 +29,7 @@ from beliefjax.env import Env, Params
 
 # Backends that run ``env.step`` through the generic vmapped path below ('mjx': the env's step is MJX).
 JAX_BACKENDS = ("jax", "mjx")
+PRECISIONS = ("float32", "float64")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,6 +44,10 @@ class CollectConfig:
     # per-device program the same for every device count, so float results that depend on the batch
     # shape (MJX's batched linear algebra does) come out bit-identical on 1, 2 or 8 devices.
     chunk: int = 0
+    # Float precision of the jax and mjx backends: "float64" simulates under jax_enable_x64 (the
+    # recorded arrays are float32 either way); None: the env's choice for the backend
+    # (``Env.collect_precision``; the hand's MJX is float64, where it equals native MuJoCo).
+    precision: str | None = None
 
     def __post_init__(self):
         for name in ("transitions", "episodes_per_shard", "episode_length", "max_hold"):
@@ -53,6 +58,8 @@ class CollectConfig:
             raise ValueError(f"collect: seed = {self.seed!r} must be a non-negative integer")
         if not isinstance(self.chunk, int) or isinstance(self.chunk, bool) or self.chunk < 0:
             raise ValueError(f"collect: chunk = {self.chunk!r} must be a non-negative integer")
+        if self.precision is not None and self.precision not in PRECISIONS:
+            raise ValueError(f"collect: precision = {self.precision!r} must be null or one of {PRECISIONS}")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -72,7 +79,7 @@ def episode(env: Env, params: Params, key: jax.Array, episode_length: int, max_h
         k_act, k_hold, k_step = jax.random.split(k, 3)
         new = hold <= 0
         u = jnp.where(new, space.sample(key=k_act), u)
-        hold = jnp.where(new, jax.random.randint(k_hold, (), 1, max_hold + 1), hold) - 1
+        hold = jnp.where(new, jax.random.randint(k_hold, (), 1, max_hold + 1, jnp.int32), hold) - 1
         s_next, failed = env.step(params, s, u, key=k_step)
         rec = dict(x=env.observe(params, s), u=u, x_next=env.observe(params, s_next), failed=failed, alive=alive)
         return (s_next, u, hold, alive & ~failed), rec
@@ -164,6 +171,8 @@ def _check_out(out: Path, record: dict[str, Any]) -> dict | None:
         return None
     manifest = data.read_manifest(out)
     old = manifest.get("collect")
+    if old is not None and "precision" not in old:  # recorded before precision was: float32 on jax backends
+        old = dict(old, precision="float32" if old.get("backend") in JAX_BACKENDS else None)
     if old != record:
         diff = sorted(k for k in set(old or {}) | set(record) if (old or {}).get(k) != record.get(k))
         raise ValueError(f"collect: {out / data.MANIFEST} holds a dataset made with a different config "
@@ -179,10 +188,34 @@ def collect(env: Env, out: str | Path, cfg: CollectConfig, *, params: Params | N
     Resumes an interrupted run of the same config; returns the final manifest.
     """
     out = Path(out)
-    params = env.default_params() if params is None else params
     if cfg.backend not in env.collect_backends():
         raise ValueError(f"collect: backend {cfg.backend!r} is not offered by env {env.name!r}; "
                          f"available: {', '.join(env.collect_backends())}")
+    if cfg.backend not in JAX_BACKENDS:
+        if cfg.precision is not None:
+            raise ValueError(f"collect: precision = {cfg.precision!r} applies to the {JAX_BACKENDS} backends, "
+                             f"not {cfg.backend!r} (leave it null)")
+    elif cfg.precision is None:
+        cfg = dataclasses.replace(cfg, precision=env.collect_precision(cfg.backend))
+    with jax.enable_x64(cfg.precision == "float64"):
+        params = env.default_params() if params is None else as_precision(params, cfg.precision)
+        return _collect(env, out, cfg, params, env_config, progress, devices)
+
+
+def as_precision(tree: Any, precision: str) -> Any:
+    """``tree`` with its floating arrays in ``precision`` (its other leaves unchanged)."""
+    dtype = jnp.dtype(precision)
+
+    def cast(a):
+        if isinstance(a, (jax.Array, np.ndarray)) and jnp.issubdtype(a.dtype, jnp.floating):
+            return jnp.asarray(a, dtype)
+        return a
+
+    return jax.tree.map(cast, tree)
+
+
+def _collect(env: Env, out: Path, cfg: CollectConfig, params: Params, env_config: dict[str, Any] | None,
+             progress: bool, devices: Sequence[jax.Device] | None) -> dict:
     record = dict(dataclasses.asdict(cfg), env=env.name, env_config=env_config or _env_config(env))
     # Backends are equivalent in distribution, not bit for bit; resuming must not mix them, so the
     # backend stays part of the record that a resume compares.
@@ -315,7 +348,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError("collect: out=<directory> is required")
         c = to_container(cfg)
         ccfg = CollectConfig(**{k: c[k] for k in ("transitions", "seed", "episodes_per_shard",
-                                                   "episode_length", "max_hold", "backend", "chunk")})
+                                                   "episode_length", "max_hold", "backend", "chunk",
+                                                   "precision")})
         if c.get("distributed"):
             # null fields: JAX_COORDINATOR_ADDRESS, or what JAX detects of a cluster (SLURM, Open MPI, ...)
             jax.distributed.initialize(coordinator_address=c.get("coordinator_address"),

@@ -218,6 +218,11 @@ class Env(abc.ABC):
         other is served by ``collect_shard``."""
         return ("jax",)
 
+    def collect_precision(self, backend: str) -> str:
+        """The float precision ``beliefjax.collect`` simulates ``backend`` in when its config leaves it
+        null: 'float32', or 'float64' for a system whose simulation needs it."""
+        return "float32"
+
     def collect_shard(self, params: Params, cfg: Any, shard_index: int) -> dict[str, np.ndarray]:
         """One shard of transitions from a backend other than 'jax' (the arrays of
         ``beliefjax.data``'s shard format)."""

@@ -2,7 +2,7 @@
 
     python benchmarks/bench_hand_collect.py --backend native --transitions 30000
     python benchmarks/bench_hand_collect.py --backend mjx --transitions 200 --episodes-per-shard 16 \\
-        --episode-length 10 --baseline-native 2000                    # MJX on a CPU, tiny
+        --episode-length 10 --baseline-native 2000 --baseline-float32 200   # MJX on a CPU, tiny
     # the GPU run: 2,400,000 transitions on MJX, native MuJoCo on this host's CPUs as the baseline
     python benchmarks/bench_hand_collect.py --backend mjx --transitions 2400000 --episodes-per-shard 16384 \\
         --baseline-native 60000 --out data/hand_mjx
@@ -45,12 +45,15 @@ def device_info() -> dict:
                 python=platform.python_version())
 
 
-def run(backend: str, transitions: int, out: Path, args, native_threads: int = 0) -> dict:
-    """One real collect into ``out``, timing every shard as it is written."""
+def run(backend: str, transitions: int, out: Path, args, native_threads: int = 0,
+        precision: str | None = None) -> dict:
+    """One real collect into ``out``, timing every shard as it is written (``precision``: MJX's; None:
+    the hand's default, float64)."""
     env = make_hand(native_threads=native_threads)
     cfg = CollectConfig(transitions=transitions, seed=args.seed, episodes_per_shard=args.episodes_per_shard,
                         episode_length=args.episode_length, max_hold=args.max_hold, backend=backend,
-                        chunk=args.chunk if backend == "mjx" else 0)
+                        chunk=args.chunk if backend == "mjx" else 0,
+                        precision=precision if backend == "mjx" else None)
     if backend == "native":  # a native shard of the GPU's size would take minutes on a few cores
         cfg = CollectConfig(**{**cfg.__dict__, "episodes_per_shard": min(args.episodes_per_shard, 256)})
     stamps = []
@@ -77,7 +80,8 @@ def run(backend: str, transitions: int, out: Path, args, native_threads: int = 0
         dt = np.diff(times)[:-1]
         steady = float(np.sum(counts[1:-1]) / np.sum(dt))
     simulated = len(stamps) * cfg.episodes_per_shard * cfg.episode_length
-    row = dict(what="hand_collect", backend=backend, transitions=int(manifest["counts"]["transitions"]),
+    row = dict(what="hand_collect", backend=backend, precision=manifest["collect"].get("precision"),
+               transitions=int(manifest["counts"]["transitions"]),
                episodes=int(manifest["counts"]["episodes"]), failures=int(manifest["counts"]["failures"]),
                shards=len(stamps), episodes_per_shard=cfg.episodes_per_shard, episode_length=cfg.episode_length,
                chunk=cfg.chunk, devices_used=len(devices or jax.local_devices()) if backend == "mjx" else 0,
@@ -108,6 +112,10 @@ def main(argv=None) -> int:
     ap.add_argument("--native-threads", type=int, default=0, help="0: one per available core")
     ap.add_argument("--baseline-native", type=int, default=0, metavar="N",
                     help="also time N native transitions in this run (0: no baseline)")
+    ap.add_argument("--precision", choices=("float32", "float64"), default=None,
+                    help="mjx: simulation precision (default: the hand's, float64)")
+    ap.add_argument("--baseline-float32", type=int, default=0, metavar="N",
+                    help="mjx: also time N MJX transitions in float32 in this run (what float64 costs)")
     ap.add_argument("--out", default=None, help="dataset directory (kept); default: a temporary one (removed)")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
@@ -116,7 +124,13 @@ def main(argv=None) -> int:
     tmp = Path(tempfile.mkdtemp(prefix="bench_hand_"))
     try:
         out = Path(args.out) if args.out else tmp / args.backend
-        main_row = run(args.backend, args.transitions, out, args, args.native_threads)
+        main_row = run(args.backend, args.transitions, out, args, args.native_threads, args.precision)
+        if args.baseline_float32 and args.backend == "mjx":
+            f32 = run("mjx", args.baseline_float32, tmp / "baseline_f32", args, precision="float32")
+            rate = main_row["steady_transitions_per_s"] or main_row["transitions_per_s"]
+            frate = f32["steady_transitions_per_s"] or f32["transitions_per_s"]
+            print(f"mjx {main_row['precision']}: {rate:,.0f} transitions/s (steady) vs float32 {frate:,.0f} "
+                  f"-> {rate / frate:.2f}x")
         if args.baseline_native:
             base = run("native", args.baseline_native, tmp / "baseline_native", args, args.native_threads)
             rate = main_row["steady_transitions_per_s"] or main_row["transitions_per_s"]

@@ -151,3 +151,37 @@ def test_shard_digest_matches_written_file(tmp_path):
     m = _collect(tmp_path / "d")
     arrays = data.read_shard(tmp_path / "d" / m["shards"][0]["file"])
     assert data.shard_digest(arrays) == m["shards"][0]["sha256"]
+
+
+def test_precision_is_recorded_and_float64_runs_under_x64(tmp_path):
+    m32 = _collect(tmp_path / "f32", transitions=500)
+    m64 = _collect(tmp_path / "f64", transitions=500, precision="float64")
+    assert m32["collect"]["precision"] == "float32" and m64["collect"]["precision"] == "float64"
+    a, b = data.load(tmp_path / "f32"), data.load(tmp_path / "f64")
+    assert a.x.dtype == b.x.dtype == np.float32  # the dataset format is float32 either way
+    # float64 draws other random numbers (jax.random samples in the dtype): another dataset, as deterministic
+    assert len(a) == len(b) == 500 and not np.array_equal(a.x_next, b.x_next)
+    assert _collect(tmp_path / "f64b", transitions=500, precision="float64")["shards"] == m64["shards"]
+    with pytest.raises(ValueError, match=r"differs in \['precision'\]"):
+        _collect(tmp_path / "f32", transitions=500, precision="float64")
+
+
+def test_manifest_from_before_precision_resumes_as_float32(tmp_path):
+    _collect(tmp_path / "a", transitions=500)
+    path = tmp_path / "a" / data.MANIFEST
+    manifest = json.loads(path.read_text())
+    del manifest["collect"]["precision"]
+    path.write_text(json.dumps(manifest))
+    assert _collect(tmp_path / "a", transitions=500)["complete"]
+    with pytest.raises(ValueError, match="precision"):
+        _collect(tmp_path / "a", transitions=500, precision="float64")
+
+
+def test_precision_errors_name_the_field(tmp_path):
+    with pytest.raises(ValueError, match="precision = 'float16' must be null or one of"):
+        CollectConfig(precision="float16")
+    from beliefjax.envs.hand import make_hand
+
+    with pytest.raises(ValueError, match="precision = 'float64' applies to the .* backends, not 'native'"):
+        collect(make_hand(), tmp_path / "n", CollectConfig(backend="native", precision="float64"), progress=False)
+    assert not (tmp_path / "n").exists()

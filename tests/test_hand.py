@@ -16,7 +16,7 @@ from beliefjax.envs.hand.env import _GRID
 from mujoco import mjx
 
 import beliefjax
-from beliefjax.collect import CollectConfig, collect
+from beliefjax.collect import CollectConfig, as_precision, collect
 
 # float32 MJX against float64 MuJoCo, as MJX's own tests compare them (absolute, per quantity)
 POS_TOL_MM = 0.05
@@ -30,14 +30,18 @@ def hand():
     return env, env.default_params()
 
 
-@pytest.fixture(scope="module")
-def mjx_fns(hand):
-    """Compiled once: a vmapped grasp and a vmapped action step (the costly part of these tests)."""
-    env, params = hand
+def _vmapped(env):
+    """A vmapped grasp, action step and observation, each jitted (compiled at first call)."""
     grasp = jax.jit(jax.vmap(env.grasp, in_axes=(None, 0, 0)))
     step = jax.jit(jax.vmap(lambda p, s, u, k: env.step(p, s, u, key=k), in_axes=(None, 0, 0, 0)))
     observe = jax.jit(jax.vmap(env.observe, in_axes=(None, 0)))
     return grasp, step, observe
+
+
+@pytest.fixture(scope="module")
+def mjx_fns(hand):
+    """Compiled once (float32): the costly part of these tests."""
+    return _vmapped(hand[0])
 
 
 def _starts(n, seed):
@@ -98,17 +102,26 @@ def test_mjcf_loads_in_mjx_with_capsule_contacts(hand):
     assert env.collect_backends() == ("mjx", "native")
 
 
-@pytest.mark.xfail(strict=True, reason="float32 MJX loses the object in the third of these grasps at step 143 of "
-                   "the close (the left finger's impact; with the distal share 0.5 this one held, but 5 of 128 "
-                   "grasps are lost at 0.5 and at 0.7 alike; float64 MJX and native MuJoCo hold it): docs/hand.md, "
-                   "Known limitations")
-def test_mjx_matches_native_mj_step(hand, mjx_fns):
+@pytest.mark.parametrize("precision", [
+    pytest.param("float32", marks=pytest.mark.xfail(
+        strict=True, reason="float32 MJX loses the object in the third of these grasps at step 143 of the close (the "
+        "left finger's impact; 5 of 128 grasps are lost at the distal share 0.5 and at 0.7 alike; float64 MJX and "
+        "native MuJoCo hold it): docs/hand.md, Known limitations")),
+    "float64"])  # the precision collect's MJX backend runs the hand in (HandEnv.collect_precision)
+def test_mjx_matches_native_mj_step(hand, mjx_fns, precision):
     """Grasp (350 physics steps) and two actions: MJX against native ``mujoco.mj_step``."""
     env, params = hand
-    grasp, step, observe = mjx_fns
+    with jax.enable_x64(precision == "float64"):
+        _grasp_and_steps_match_native(env, params, mjx_fns if precision == "float32" else _vmapped(env), precision)
+
+
+def _grasp_and_steps_match_native(env, params, fns, precision):
+    grasp, step, observe = fns
+    dt = jnp.dtype(precision)
     start, targets = _starts(4, seed=1)
-    params0 = params.replace(servo_noise=jnp.zeros(()))  # no servo noise: both sides see the same controls
-    s = grasp(params0, jnp.asarray(start, jnp.float32), jnp.asarray(targets, jnp.float32))
+    # no servo noise: both sides see the same controls
+    params0 = as_precision(params.replace(servo_noise=jnp.zeros(())), precision)
+    s = grasp(params0, jnp.asarray(start, dt), jnp.asarray(targets, dt))
     u = jnp.asarray(np.tile([1.0, -1.0], (4, 1)), jnp.float32)
     keys = jax.random.split(jax.random.key(0), 4)
     s1, _ = step(params0, s, u, keys)
@@ -280,15 +293,21 @@ def test_opening_both_fingers_drops_the_object(hand, mjx_fns):
     assert failed.all()
 
 
-def _mjx_and_native_qpos(env, ctrl):
+def _mjx_and_native_qpos(env, ctrl, precision="float32"):
     m = env.mj_model
-    mx = mjx.put_model(m, impl="jax")
+    with jax.enable_x64(precision == "float64"):
+        mx = mjx.put_model(m, impl="jax")
 
-    def body(d, c):
-        d = mjx.step(mx, d.replace(ctrl=c))
-        return d, d.qpos
+        def body(d, c):
+            d = mjx.step(mx, d.replace(ctrl=c))
+            return d, d.qpos
 
-    a = np.asarray(jax.jit(lambda c: jax.lax.scan(body, mjx.make_data(mx), c)[1])(jnp.asarray(ctrl, jnp.float32)))
+        def run(c):
+            d0 = mjx.make_data(mx)  # under x64 a step returns some integer fields as int64
+            d0 = jax.tree.map(lambda a, t: a.astype(t.dtype), d0, jax.eval_shape(lambda d: mjx.step(mx, d), d0))
+            return jax.lax.scan(body, d0, c)[1]
+
+        a = np.asarray(jax.jit(run)(jnp.asarray(ctrl, precision)))
     d, b = mujoco.MjData(m), []
     for c in ctrl:
         d.ctrl[:] = c
@@ -297,18 +316,19 @@ def _mjx_and_native_qpos(env, ctrl):
     return a, np.array(b)
 
 
-@pytest.mark.parametrize("share, tol", [(0.5, QPOS_TOL), (None, 2.5e-3)])
-def test_mjx_matches_native_on_fast_close_open_and_drop(hand, share, tol):
+@pytest.mark.parametrize("share, precision, tol", [(0.5, "float32", QPOS_TOL), (None, "float32", 2.5e-3),
+                                                   (None, "float64", QPOS_TOL)])
+def test_mjx_matches_native_on_fast_close_open_and_drop(hand, share, precision, tol):
     """Both servos close to 0.3 within 0.1 s on the supported object (the fingers strike it and grip it),
     the support lets go, and the servos open within 0.05 s: the object falls out of the plane. MJX
     qpos within 1e-3 of native MuJoCo all the way with their distal share 0.5; with the default 0.7
-    float32 rounding reaches 1.7e-3 (the fingers' strike, then the dropped object's slide; float64 MJX
-    5.7e-5), the fidelity table's MISS of target 5."""
+    float32 rounding reaches 1.7e-3 (the fingers' strike, then the dropped object's slide), and float64
+    MJX, in which collect runs the hand, agrees within 1e-3 (5.7e-5 measured: target 5)."""
     from experiments.hand.fidelity import fast_close_open
 
     env = hand[0] if share is None else make_hand(distal_tendon_ratio=share)
     ctrl = fast_close_open(env.layout, env.mj_model.nu, 0.3)
-    a, b = _mjx_and_native_qpos(env, ctrl)
+    a, b = _mjx_and_native_qpos(env, ctrl, precision)
     z = 1000 * (b[:, env.layout.obj_qadr[2]] + env.layout.obj_offset[2])
     assert np.abs(z[:150]).max() < 1.0 and z[-1] < -100  # held while closed, then dropped
     np.testing.assert_allclose(a, b, atol=tol)

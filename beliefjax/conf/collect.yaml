@@ -11,6 +11,8 @@ episode_length: 100     # steps per episode at most; an episode also ends at its
 max_hold: 10            # a random action is held for 1..max_hold steps, as the authors collected
 chunk: 0                # episodes per device at once (0: its whole share); fix it for MJX results that
                         # are bit-identical on any device count
+precision: null         # float32 | float64 for the jax and mjx backends (null: the env's choice; the
+                        # hand's MJX is float64, where it equals native MuJoCo: docs/hand.md, target 5)
 progress: true
 # Several processes, one dataset (README, "Collect across processes"): distributed=true calls
 # jax.distributed.initialize with the three fields below; null leaves a field to JAX, which reads

@@ -302,6 +302,8 @@ class Hand(Env):
         """Physics steps from s: ``ctrl`` (K, nu) one control per step, or (nu,) held for ``num_steps``."""
         model = params.model
         d = mjx.make_data(model).replace(qpos=s.qpos, qvel=s.qvel)
+        # under jax_enable_x64 a step returns some integer fields as int64: give the scan's carry its dtypes
+        d = jax.tree.map(lambda a, t: a.astype(t.dtype), d, jax.eval_shape(lambda d: mjx.step(model, d), d))
         if ctrl.ndim == 1:
             def body(d, _):
                 return mjx.step(model, d), None
@@ -371,6 +373,11 @@ class Hand(Env):
     def collect_backends(self) -> tuple[str, ...]:
         """'mjx': the generic vmapped path of ``beliefjax.collect`` on MJX; 'native': MuJoCo on CPU threads."""
         return ("mjx", "native")
+
+    def collect_precision(self, backend: str) -> str:
+        """float64 for MJX: in float32 it loses the object in a few grasps and departs from native MuJoCo
+        by up to 7e-3 in qpos on a fast close/open (docs/hand.md, target 5); in float64 it agrees to 6e-5."""
+        return "float64"
 
     def native_sim(self) -> native.NativeSim:
         return native.NativeSim(self.mj_model, self.config.native_threads)
