@@ -51,6 +51,9 @@ class ModelSpec:
     gp: dict[str, Any] = dataclasses.field(default_factory=dict)          # GPConfig fields, when fitting
     classifier: dict[str, Any] = dataclasses.field(default_factory=dict)  # ClassifierConfig fields, when fitting
     seed: int = 0                         # the fits' key: (gp, classifier) = split(key(seed))
+    # A checkpoint records the env its data came from; planning it on an env of another name is refused
+    # unless this is false (a deliberate model-mismatch study). Checkpoints older than the record pass.
+    check_env: bool = True
 
     @property
     def fits(self) -> bool:
@@ -98,7 +101,7 @@ def build_model(spec: ModelSpec, env: Env, params: Any = None, *, batch: Transit
         info[f"{name}_fit"] = fit_info
         if cached:
             models.save(cached[name], model, model_params, config=config, dataset=info.get("dataset_id"),
-                        extra=dict(digest=digest))
+                        dataset_env=env.name, extra=dict(digest=digest))
         return model, model_params
 
     if spec.transition == ANALYTIC:
@@ -106,7 +109,7 @@ def build_model(spec: ModelSpec, env: Env, params: Any = None, *, batch: Transit
     elif spec.transition == FIT_GP:
         tm, tp = fitted("gp", models.fit_gp, dict(spec.gp or {}), k_gp, models.TransitionModel)
     else:
-        tm, tp = _load(spec.transition, models.TransitionModel)
+        tm, tp = _load(spec.transition, models.TransitionModel, env, spec.check_env)
         info["checkpoint"] = str(spec.transition)
     if isinstance(tm, models.LocalGP) and not tm.guide:
         tm, tp = models.gp.with_guide(tm, tp)  # a checkpoint written before the guide cache existed
@@ -120,7 +123,7 @@ def build_model(spec: ModelSpec, env: Env, params: Any = None, *, batch: Transit
         vm, vp = fitted("classifier", models.fit_classifier, dict(spec.classifier or {}) or None, k_clf,
                          models.ValidityModel)
     else:
-        vm, vp = _load(spec.validity, models.ValidityModel)
+        vm, vp = _load(spec.validity, models.ValidityModel, env, spec.check_env)
         info["classifier_checkpoint"] = str(spec.validity)
     if (spec.transition, spec.validity) != (ANALYTIC, ANALYTIC):
         info["model_s"] = round(time.monotonic() - t0, 2)
@@ -179,7 +182,13 @@ def _cache_ok(path: Path, digest: str) -> bool:
     return path.is_file() and models.read_header(path).get("extra", {}).get("digest") == digest
 
 
-def _load(path, cls):
+def _load(path, cls, env: Env | None = None, check_env: bool = False):
     from beliefjax import models
 
+    if check_env:
+        trained_on = models.read_header(path).get("dataset_env")
+        if trained_on is not None and trained_on != env.name:
+            raise ModelInputError(f"model spec: checkpoint {path} was fitted on data of env {trained_on!r}, not "
+                                  f"{env.name!r}; fit one on that env's data (python -m beliefjax.collect "
+                                  f"env={env.name} ...), or set check_env=false to plan with it anyway")
     return models.load(path, cls)

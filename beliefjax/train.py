@@ -164,7 +164,7 @@ def train_model(model_type: str, data_dir: str | Path, out: str | Path, model_cf
                   device=str(jax.devices()[0]), **report)
     out.mkdir(parents=True, exist_ok=True)
     checkpoint.save(out / "model.msgpack", model, params, config=resolved_config or dict(model=model_cfg),
-                    dataset=mid, extra=dict(report=_summary(report)))
+                    dataset=mid, dataset_env=manifest.get("env"), extra=dict(report=_summary(report)))
     data.write_json(out / "report.json", jsonable(report))
     data.write_json(out / "config.json", jsonable(resolved_config or dict(model=model_cfg)))
     if plot:

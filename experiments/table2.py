@@ -78,7 +78,7 @@ def model_spec(mcfg: dict[str, Any]) -> ModelSpec:
                      neighbor_mode=mcfg.get("neighbor_mode"), data=mcfg.get("data"),
                      transitions=int(mcfg["transitions"]) if mcfg.get("transitions") is not None else None,
                      gp=dict(mcfg.get("gp") or {}), classifier=dict(mcfg.get("classifier") or {}),
-                     seed=int(mcfg.get("seed", 0)))
+                     seed=int(mcfg.get("seed", 0)), check_env=bool(mcfg.get("check_env", True)))
 
 
 def planner_config(node: dict[str, Any], algorithm: str, exp: dict[str, Any], env_name: str) -> PlannerConfig:

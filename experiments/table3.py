@@ -83,7 +83,7 @@ def model_spec(mcfg: dict[str, Any]) -> ModelSpec:
             raise ValueError(f"table3: models.{k} = {mcfg.get(k)!r} is not a file (python -m beliefjax.train ...; "
                              f"docs/hand.md)")
     return ModelSpec(transition=str(mcfg["checkpoint"]), validity=str(mcfg["classifier_checkpoint"]),
-                     neighbor_mode=mcfg.get("neighbor_mode"))
+                     neighbor_mode=mcfg.get("neighbor_mode"), check_env=bool(mcfg.get("check_env", True)))
 
 
 def planner_config(node: dict[str, Any], algorithm: str, exp: dict[str, Any]) -> PlannerConfig:

@@ -72,3 +72,25 @@ def test_train_cli_errors(dataset, tmp_path, capsys):
     assert "no manifest" in capsys.readouterr().err
     assert main(["model=gp", f"data={dataset}", f"out={tmp_path / 'x'}", "model.k=100000", *COMMON]) == 2
     assert "k = 100000 neighbours requested" in capsys.readouterr().err
+
+
+def test_checkpoint_is_refused_on_another_env(dataset, tmp_path, capsys):
+    from beliefjax.models.checkpoint import save
+    from beliefjax.pipeline import ModelSpec, ModelInputError, build_model
+
+    out = tmp_path / "classifier"
+    assert main(["model=classifier", f"data={dataset}", f"out={out}", *COMMON, *SMALL["classifier"]]) == 0
+    path = out / "model.msgpack"
+    assert read_header(path)["dataset_env"] == "point2d"
+    model, _ = build_model(ModelSpec(validity=str(path)), make("point2d"))
+    assert isinstance(model.validity, FailureClassifier)
+    # point2d_authors has point2d's widths, so only the recorded env name tells the two apart
+    with pytest.raises(ModelInputError, match=r"model.msgpack was fitted on data of env 'point2d', not "
+                                              r"'point2d_authors'.*check_env=false"):
+        build_model(ModelSpec(validity=str(path)), make("point2d_authors"))
+    build_model(ModelSpec(validity=str(path), check_env=False), make("point2d_authors"))
+    # a checkpoint written before the record existed is not checked
+    clf, clf_params = load(path)
+    save(tmp_path / "old.msgpack", clf, clf_params)
+    assert read_header(tmp_path / "old.msgpack")["dataset_env"] is None
+    build_model(ModelSpec(validity=str(tmp_path / "old.msgpack")), make("point2d_authors"))

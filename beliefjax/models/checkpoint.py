@@ -36,8 +36,10 @@ def _registry() -> dict[str, type]:
 
 
 def save(path: str | os.PathLike, model: Any, params: Any, *, config: dict | None = None,
-         dataset: str | None = None, extra: dict | None = None) -> Path:
-    """Write ``model`` and ``params`` to ``path`` atomically; returns the path."""
+         dataset: str | None = None, dataset_env: str | None = None, extra: dict | None = None) -> Path:
+    """Write ``model`` and ``params`` to ``path`` atomically; returns the path. ``dataset``: the manifest id
+    of the data it was fitted on; ``dataset_env``: the name of the env that data came from (the pipeline
+    refuses to plan with it on another env)."""
     from beliefjax import __version__
     from beliefjax.io import atomic_write, jsonable
 
@@ -45,6 +47,7 @@ def save(path: str | os.PathLike, model: Any, params: Any, *, config: dict | Non
     norm = getattr(params, "norm", None)
     header = dict(format=FORMAT, format_version=FORMAT_VERSION, model_type=model.model_type,
                   static=model.static_config(), config=config or {}, dataset_manifest_id=dataset,
+                  dataset_env=dataset_env,
                   normalization=None if norm is None else jax.tree.map(lambda a: np.asarray(a).tolist(),
                                                                        serialization.to_state_dict(norm)),
                   beliefjax_version=__version__, created=time.strftime("%Y-%m-%dT%H:%M:%S"), extra=extra or {})
