@@ -76,7 +76,7 @@ def test_train_cli_errors(dataset, tmp_path, capsys):
 
 def test_checkpoint_is_refused_on_another_env(dataset, tmp_path, capsys):
     from beliefjax.models.checkpoint import save
-    from beliefjax.pipeline import ModelSpec, ModelInputError, build_model
+    from beliefjax.pipeline import ModelInputError, ModelSpec, build_model
 
     out = tmp_path / "classifier"
     assert main(["model=classifier", f"data={dataset}", f"out={out}", *COMMON, *SMALL["classifier"]]) == 0
