@@ -141,3 +141,50 @@ def test_bnn_bad_input():
         fit_ensemble(b.replace(x_next=xn), key=jax.random.key(0))
     with pytest.raises(ModelInputError, match="dropout"):
         fit_bnn(b, dict(dropout=1.5), key=jax.random.key(0))
+
+
+def random_walk_batch(episodes=400, length=40, sd=0.02, seed=0):
+    """x' = x + 0.05 u + N(0, sd^2): the one-step noise accumulates over steps exactly as a model's does."""
+    rng = np.random.default_rng(seed)
+    u = rng.choice([-1.0, 0.0, 1.0], size=(episodes, length, 2))
+    x = np.zeros((episodes, length + 1, 2))
+    x[:, 0] = rng.uniform(-1, 1, (episodes, 2))
+    for t in range(length):
+        x[:, t + 1] = x[:, t] + 0.05 * u[:, t] + sd * rng.normal(size=(episodes, 2))
+    n = episodes * length
+    return TransitionBatch(x=x[:, :-1].reshape(n, 2).astype(np.float32), u=u.reshape(n, 2).astype(np.float32),
+                           x_next=x[:, 1:].reshape(n, 2).astype(np.float32), failed=np.zeros(n, bool),
+                           episode=np.repeat(np.arange(episodes), length),
+                           step=np.tile(np.arange(length), episodes).astype(np.int32))
+
+
+def test_horizon_scale_recovers_a_known_noise_factor():
+    from beliefjax.models.bnn import fit_horizon_scale, horizon_segments
+
+    batch = random_walk_batch()
+    model, params, info = fit_bnn(batch, dict(hidden=[32, 32], dropout=0.0, train=TRAIN, horizon=20),
+                                  key=jax.random.key(2), progress=False)
+    # the one-step noise is calibrated and independent per step, so the horizon keeps it (factor 1)
+    rep = info["horizon_calibration"]
+    assert rep["horizon"] == 20 and rep["segments"] > 100 and rep["noise_sd_factor"] in (0.7, 1.0, 1.5), rep
+    # a model whose one-step noise is twice too wide is narrowed by about half over the horizon
+    wide = params.replace(log_var_scale=params.log_var_scale + np.log(4.0), sample_log_scale=None)
+    fitted, rep2 = fit_horizon_scale(model, wide, batch, 20, key=jax.random.key(3))
+    assert rep2["noise_sd_factor"] in (0.35, 0.5, 0.7) and rep2["noise_sd_factor"] < rep["noise_sd_factor"], rep2
+    # only sampling sees the factor; the one-step moments stay those of the noise head
+    x, u = jnp.zeros((1, 2)), jnp.ones((1, 2))
+    np.testing.assert_array_equal(np.asarray(model.predict(fitted, x[0], u[0])[1]),
+                                  np.asarray(model.predict(wide, x[0], u[0])[1]))
+    spread = lambda p: float(jnp.std(model.sample_particles(p, jnp.zeros((4000, 2)), u[0], key=jax.random.key(4))))
+    np.testing.assert_allclose(spread(fitted) / spread(wide), rep2["noise_sd_factor"], rtol=0.1)
+    # windows never cross an episode's end or a failure
+    b = random_walk_batch(episodes=3, length=10)
+    x0, uu, y = horizon_segments(b, 10, 100)
+    assert len(x0) == 3 and uu.shape == (3, 10, 2) and y.shape == (3, 10, 2)
+    np.testing.assert_array_equal(y[:, :-1], np.stack([b.x[1:10], b.x[11:20], b.x[21:30]]))
+    b.failed[14] = True  # the second episode's step 4 failed: its window is no longer whole
+    assert len(horizon_segments(b, 10, 100)[0]) == 2 and len(horizon_segments(b, 5, 100)[0]) == 2 * 6 + 1
+    with pytest.raises(ModelInputError, match="no window of 11 steps"):
+        fit_horizon_scale(model, params, b, 11, key=jax.random.key(5))
+    with pytest.raises(ModelInputError, match="horizon = -1"):
+        fit_bnn(batch, dict(horizon=-1), key=jax.random.key(0), progress=False)

@@ -36,7 +36,9 @@ class BNNConfig:
     """hidden: layer widths; dropout: rate (MC-dropout only); members: E of an ensemble;
     num_moment_samples: dropout masks averaged by ``predict``; calibrate: fit the noise-variance factor
     on the validation rows (``fit_var_scale``); None: for MC-dropout only, whose noise head is trained
-    under dropout (ensemble members are not, and need no correction); train: optimiser schedule."""
+    under dropout (ensemble members are not, and need no correction); horizon: H > 0 also fits the
+    factor on the noise that particle propagation samples so that H-step particle predictions of the
+    validation episodes score best (``fit_horizon_scale``; 0: off); train: optimiser schedule."""
 
     hidden: tuple[int, ...] = (200, 200)
     dropout: float = 0.05
@@ -44,6 +46,7 @@ class BNNConfig:
     num_moment_samples: int = 64
     use_failed: bool = True
     calibrate: bool | None = None
+    horizon: int = 0
     train: TrainConfig = TrainConfig()
 
     def __post_init__(self):
@@ -56,16 +59,27 @@ class BNNConfig:
             v = getattr(self, name)
             if not isinstance(v, int) or v <= 0:
                 raise ModelInputError(f"bnn: {name} = {v!r} must be a positive integer")
+        if not isinstance(self.horizon, int) or isinstance(self.horizon, bool) or self.horizon < 0:
+            raise ModelInputError(f"bnn: horizon = {self.horizon!r} must be an integer >= 0 (0: off)")
 
 
 @struct.dataclass
 class BNNParams:
     """norm: normalisation; net: flax MLP parameters (stacked along a leading member axis for an ensemble);
-    log_var_scale: (n,) log factor on the noise head's variance, fitted on validation data (0: none)."""
+    log_var_scale: (n,) log factor on the noise head's variance, fitted on validation data (0: none);
+    sample_log_scale: (n,) a further log factor on the variance of the noise that ``sample_next`` /
+    ``sample_particles`` draw (particle propagation), fitted over a horizon (``fit_horizon_scale``);
+    None: none (``predict``, the one-step moments, never uses it)."""
 
     norm: Normalizer
     net: Any
     log_var_scale: jax.Array
+    sample_log_scale: jax.Array | None = None
+
+    def sample_logvar(self, lv: jax.Array) -> jax.Array:
+        """The log-variance of the noise a sample draws, from the noise head's ``lv``."""
+        lv = lv + self.log_var_scale
+        return lv if self.sample_log_scale is None else lv + self.sample_log_scale
 
 
 def bounded_logvar(raw: jax.Array) -> jax.Array:
@@ -108,7 +122,7 @@ class _NetModel(ModelDims, TransitionModel):
         return cls(**d)
 
     def params_template(self) -> BNNParams:
-        return BNNParams(Normalizer.template(), None, None)
+        return BNNParams(Normalizer.template(), None, None, None)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -134,7 +148,7 @@ class DropoutBNN(_NetModel):
     def sample_next(self, params: BNNParams, x, u, *, key, particle=0):
         k_mask, k_noise = jax.random.split(key)
         mu, lv = self.head(params.net, params.norm.inputs(x, u), k_mask)
-        lv = lv + params.log_var_scale
+        lv = params.sample_logvar(lv)
         delta = mu + jnp.exp(0.5 * lv) * jax.random.normal(k_noise, mu.shape, mu.dtype)
         return params.norm.next_state(x, delta, jnp.zeros_like(delta))[0]
 
@@ -163,7 +177,7 @@ class EnsembleBNN(_NetModel):
         member = jnp.asarray(particle) % self.members
         net = jax.tree.map(lambda a: a[member], params.net)
         mu, lv = self.head(net, params.norm.inputs(x, u), None)
-        lv = lv + params.log_var_scale
+        lv = params.sample_logvar(lv)
         delta = mu + jnp.exp(0.5 * lv) * jax.random.normal(key, mu.shape, mu.dtype)
         return params.norm.next_state(x, delta, jnp.zeros_like(delta))[0]
 
@@ -177,7 +191,7 @@ class EnsembleBNN(_NetModel):
         xs = xs.reshape(groups, e, self.n).swapaxes(0, 1)  # (E, G, n): row i*E + j -> member j
         z = params.norm.inputs(xs, jnp.broadcast_to(u, xs.shape[:-1] + u.shape[-1:]))
         mu, lv = jax.vmap(lambda p, zz: self.head(p, zz, None))(params.net, z)
-        lv = lv + params.log_var_scale
+        lv = params.sample_logvar(lv)
         eps = jax.random.normal(key, (groups * e, self.n), mu.dtype).reshape(groups, e, self.n).swapaxes(0, 1)
         delta = mu + jnp.exp(0.5 * lv) * eps
         out = params.norm.next_state(xs, delta, jnp.zeros_like(delta))[0]
@@ -203,6 +217,71 @@ def fit_var_scale(mu: np.ndarray, logvar: np.ndarray, y: np.ndarray) -> np.ndarr
     return out
 
 
+HORIZON_GRID = (1.5, 1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.12, 0.08, 0.05)  # noise sd factors searched
+
+
+def horizon_segments(batch: TransitionBatch, horizon: int, count: int, seed: int = 0):
+    """Up to ``count`` windows of ``horizon`` consecutive steps of one episode with no failure:
+    ``(x0 (S, n), u (S, H, m), x_next (S, H, n))``, as numpy arrays (S = 0 when none exists)."""
+    b = batch
+    order = np.lexsort((np.asarray(b.step), np.asarray(b.episode)))
+    ep, st = np.asarray(b.episode)[order], np.asarray(b.step)[order]
+    failed = np.asarray(b.failed)[order].astype(np.int64)
+    idx = np.arange(max(len(order) - horizon + 1, 0))
+    ok = (ep[idx + horizon - 1] == ep[idx]) & (st[idx + horizon - 1] - st[idx] == horizon - 1)
+    cf = np.concatenate([[0], np.cumsum(failed)])
+    ok &= (cf[idx + horizon] - cf[idx]) == 0
+    good = idx[ok]
+    starts = np.random.default_rng(seed).choice(good, size=min(count, len(good)), replace=False)
+    rows = order[np.sort(starts)[:, None] + np.arange(horizon)]
+    x, u, xn = (np.asarray(a) for a in (b.x, b.u, b.x_next))
+    return x[rows[:, 0]], u[rows], xn[rows]
+
+
+def fit_horizon_scale(model: TransitionModel, params: BNNParams, batch: TransitionBatch, horizon: int, *,
+                      key: jax.Array, segments: int = 256, particles: int = 64,
+                      grid: tuple[float, ...] = HORIZON_GRID) -> tuple[BNNParams, dict[str, Any]]:
+    """``params`` with ``sample_log_scale`` set to the noise factor of ``grid`` whose particle predictions
+    of ``segments`` windows of ``horizon`` steps of ``batch`` (validation episodes) score best, and a report.
+
+    Each window starts ``particles`` particles at its first recorded state and propagates them with
+    ``sample_particles`` through the recorded actions; the score is the Gaussian negative log likelihood
+    of the recorded states under the particles' mean and variance, per dimension in the units of the
+    state change's spread, averaged over windows, steps 1..H and dimensions. One-step noise that is
+    calibrated can still make beliefs spread far faster than the system does over many steps (a hand's
+    fingers hold the object where a model's independent per-step noise lets particles wander); this
+    factor calibrates the propagated belief instead, at the horizon plans need. ``predict`` is unchanged.
+    """
+    x0, u, y = horizon_segments(batch, horizon, segments)
+    if len(x0) == 0:
+        raise ModelInputError(f"horizon calibration: no window of {horizon} steps without a failure in the "
+                              f"{len(batch)} validation rows; lower horizon")
+    scale2 = jnp.square(params.norm.out_std) * 1e-6  # a floor on the particles' variance
+    x0, u, y = (jnp.asarray(a, params.norm.in_mean.dtype) for a in (x0, u, y))
+
+    @jax.jit
+    def score(log_scale):
+        p = params.replace(sample_log_scale=jnp.full((model.n,), log_scale, params.norm.in_mean.dtype))
+        start = jnp.broadcast_to(x0[:, None, :], (x0.shape[0], particles, model.n))
+
+        def body(x, inp):
+            uk, yk, k = inp
+            keys = jax.random.split(k, x.shape[0])
+            x = jax.vmap(lambda xs, us, kk: model.sample_particles(p, xs, us, key=kk))(x, uk, keys)
+            mean, var = jnp.mean(x, 1), jnp.var(x, 1) + scale2
+            nll = 0.5 * (jnp.log(var / jnp.square(params.norm.out_std)) + jnp.square(yk - mean) / var)
+            return x, jnp.mean(jnp.where(jnp.isfinite(nll), nll, 1e6))
+
+        _, per_step = jax.lax.scan(body, start, (u.swapaxes(0, 1), y.swapaxes(0, 1), jax.random.split(key, horizon)))
+        return jnp.mean(per_step)
+
+    scores = [float(score(2.0 * np.log(g))) for g in grid]
+    best = int(np.argmin(scores))
+    out = params.replace(sample_log_scale=jnp.full((model.n,), 2.0 * np.log(grid[best]), params.norm.in_mean.dtype))
+    return out, dict(horizon=horizon, segments=int(len(x0)), particles=particles, noise_sd_factor=grid[best],
+                     scores={str(g): round(sc, 4) for g, sc in zip(grid, scores)})
+
+
 def _prepare(batch: TransitionBatch, cfg: BNNConfig, what: str):
     b = check_batch(batch, what, min_rows=2)
     if not cfg.use_failed:
@@ -213,14 +292,14 @@ def _prepare(batch: TransitionBatch, cfg: BNNConfig, what: str):
     def arrays(t):
         return dict(z=np.asarray(norm.inputs(t.x, t.u)), y=np.asarray(norm.targets(t.x, t.x_next)))
 
-    return b, norm, arrays(tr), arrays(va)
+    return b, norm, arrays(tr), arrays(va), va
 
 
 def fit_bnn(batch: TransitionBatch, cfg: BNNConfig | dict | None = None, *, key: jax.Array,
             progress: bool = True) -> tuple[DropoutBNN, BNNParams, dict[str, Any]]:
     """Train an MC-dropout BNN; returns ``(model, params, info)``."""
     cfg = as_config(cfg, BNNConfig, "bnn")
-    b, norm, tr, va = _prepare(batch, cfg, "bnn")
+    b, norm, tr, va, va_batch = _prepare(batch, cfg, "bnn")
     model = DropoutBNN(n=b.x.shape[1], m=b.u.shape[1], hidden=cfg.hidden, dropout=cfg.dropout,
                        num_moment_samples=cfg.num_moment_samples)
     k_init, k_train = jax.random.split(key)
@@ -238,15 +317,22 @@ def fit_bnn(batch: TransitionBatch, cfg: BNNConfig | dict | None = None, *, key:
         mu, lv = jax.jit(jax.vmap(lambda k: model.head(best, zv, k)))(keys)
         scale = fit_var_scale(mu, lv, va["y"][: cfg.train.val_max])
     params = BNNParams(norm, best, jnp.asarray(scale, norm.in_mean.dtype))
-    return model, params, dict(n_train=len(tr["z"]), n_val=len(va["z"]), history=history,
-                               var_scale=np.exp(scale).tolist())
+    return model, *_horizon(model, params, va_batch, cfg, key, dict(n_train=len(tr["z"]), n_val=len(va["z"]),
+                                                                    history=history, var_scale=np.exp(scale).tolist()))
+
+
+def _horizon(model, params, va_batch, cfg: BNNConfig, key, info: dict) -> tuple[BNNParams, dict[str, Any]]:
+    if not cfg.horizon:
+        return params, info
+    params, rep = fit_horizon_scale(model, params, va_batch, cfg.horizon, key=jax.random.fold_in(key, 11))
+    return params, dict(info, horizon_calibration=rep)
 
 
 def fit_ensemble(batch: TransitionBatch, cfg: BNNConfig | dict | None = None, *, key: jax.Array,
                  progress: bool = True) -> tuple[EnsembleBNN, BNNParams, dict[str, Any]]:
     """Train a deep ensemble of ``cfg.members`` networks in one vmapped step; ``(model, params, info)``."""
     cfg = as_config(cfg, BNNConfig, "ensemble")
-    b, norm, tr, va = _prepare(batch, cfg, "ensemble")
+    b, norm, tr, va, va_batch = _prepare(batch, cfg, "ensemble")
     model = EnsembleBNN(n=b.x.shape[1], m=b.u.shape[1], hidden=cfg.hidden, members=cfg.members)
     k_init, k_train = jax.random.split(key)
     dummy = jnp.zeros((1, model.n + model.m), norm.in_mean.dtype)
@@ -264,5 +350,5 @@ def fit_ensemble(batch: TransitionBatch, cfg: BNNConfig | dict | None = None, *,
         mu, lv = jax.jit(jax.vmap(lambda p: model.head(p, zv, None)))(best)
         scale = fit_var_scale(mu, lv, va["y"][: cfg.train.val_max])
     params = BNNParams(norm, best, jnp.asarray(scale, norm.in_mean.dtype))
-    return model, params, dict(n_train=len(tr["z"]), n_val=len(va["z"]), history=history,
-                               var_scale=np.exp(scale).tolist())
+    return model, *_horizon(model, params, va_batch, cfg, key, dict(n_train=len(tr["z"]), n_val=len(va["z"]),
+                                                                    history=history, var_scale=np.exp(scale).tolist()))
