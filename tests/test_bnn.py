@@ -175,7 +175,9 @@ def test_horizon_scale_recovers_a_known_noise_factor():
     x, u = jnp.zeros((1, 2)), jnp.ones((1, 2))
     np.testing.assert_array_equal(np.asarray(model.predict(fitted, x[0], u[0])[1]),
                                   np.asarray(model.predict(wide, x[0], u[0])[1]))
-    spread = lambda p: float(jnp.std(model.sample_particles(p, jnp.zeros((4000, 2)), u[0], key=jax.random.key(4))))
+    def spread(p):
+        return float(jnp.std(model.sample_particles(p, jnp.zeros((4000, 2)), u[0], key=jax.random.key(4))))
+
     np.testing.assert_allclose(spread(fitted) / spread(wide), rep2["noise_sd_factor"], rtol=0.1)
     # windows never cross an episode's end or a failure
     b = random_walk_batch(episodes=3, length=10)

@@ -23,9 +23,9 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+from beliefjax.envs.hand import make_hand
 
 from beliefjax.belief import propagate
-from beliefjax.envs.hand import make_hand
 from beliefjax.pipeline import ModelSpec, build_model
 from beliefjax.types import Belief
 
@@ -102,7 +102,8 @@ def main(argv=None) -> int:
             r = m["std"][s] / t["std"][s]
             print(f"{name:24s} {s:4d}   ({m['mean'][s][0]:6.1f}, {m['mean'][s][1]:6.1f}) ({m['std'][s][0]:4.2f}, "
                   f"{m['std'][s][1]:4.2f})   ({t['mean'][s][0]:6.1f}, {t['mean'][s][1]:6.1f}) ({t['std'][s][0]:4.2f}, "
-                  f"{t['std'][s][1]:4.2f})   ({r[0]:4.2f}, {r[1]:4.2f})      {m['p_valid'][s]:.3f} / {t['alive'][s]:.2f}")
+                  f"{t['std'][s][1]:4.2f})   ({r[0]:4.2f}, {r[1]:4.2f})      "
+                  f"{m['p_valid'][s]:.3f} / {t['alive'][s]:.2f}")
     if args.out:
         import matplotlib
 
