@@ -96,15 +96,45 @@ def fast_close_open(lay: L.Layout, nu: int, peak: float) -> np.ndarray:
     return c
 
 
-def mjx_vs_native(env, x64: bool = False) -> dict:
+def mjx_vs_native(env, precision: str = "float64") -> dict:
     """Max |qpos| difference MJX - native over ``fast_close_open`` with peaks 0.3, 0.5 and 0.7 (the top of
     the valid command range), and over a grasp after which both servos open within 0.08 s (a drop).
-    Also the difference without the object's spin angle (a symmetric, unobserved degree of freedom).
-    ``x64``: MJX in float64 (``jax_enable_x64``, set for the rest of the process): what float32 costs."""
+    Also the difference without the object's spin angle (a symmetric, unobserved degree of freedom), and
+    how many of 128 grasps MJX loses in ``precision`` and in float32. ``precision``: MJX's (float64 is
+    the hand's collect precision; float32 shows what it costs)."""
     import jax
 
-    if x64:
-        jax.config.update("jax_enable_x64", True)
+    with jax.enable_x64(precision == "float64"):
+        out = _mjx_vs_native(env, precision)
+    out["grasps_lost"] = {p: grasps_lost(env, p) for p in dict.fromkeys((precision, "float32"))}
+    return out
+
+
+def grasps_lost(env, precision: str, n: int = 128, seed: int = 5) -> int:
+    """Of ``n`` MJX grasps from the start distribution (no servo noise), how many end failed or with the
+    object more than 10 mm from the grasp position (0, 118) mm, in ``precision``."""
+    import jax
+    import jax.numpy as jnp
+
+    from beliefjax.collect import as_precision
+
+    rng = np.random.default_rng(seed)
+    start = np.array([0.0, 118.0]) + rng.uniform(-2, 2, (n, 2))
+    targets = 0.08 + 0.0007 * rng.standard_normal((n, 2))
+    with jax.enable_x64(precision == "float64"):
+        params = as_precision(env.default_params(), precision)
+        s = jax.jit(jax.vmap(env.grasp, in_axes=(None, 0, 0)))(params, jnp.asarray(start, precision),
+                                                               jnp.asarray(targets, precision))
+        qpos, qvel, ctrl = (np.asarray(a, np.float64) for a in (s.qpos, s.qvel, s.ctrl))
+    act = L.actuator_arrays(env.mj_model)
+    x = L.observe(np, env.layout, act, qpos, qvel, ctrl)
+    lost = L.failed(np, env.layout, act, params.task(np), qpos, qvel, ctrl) | (np.abs(x[:, 0]) > 10) \
+        | (np.abs(x[:, 1] - 118.0) > 10)
+    return int(lost.sum())
+
+
+def _mjx_vs_native(env, precision: str) -> dict:
+    import jax
     import jax.numpy as jnp
     import mujoco
     from mujoco import mjx
@@ -133,7 +163,7 @@ def mjx_vs_native(env, x64: bool = False) -> dict:
     spin = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "obj_spin")
     rest = np.setdiff1d(np.arange(m.nq), [m.jnt_qposadr[spin]])
     for name, ctrl in runs.items():
-        a = np.asarray(run(jnp.asarray(ctrl, jnp.float64 if x64 else jnp.float32)))
+        a = np.asarray(run(jnp.asarray(ctrl, precision)))
         d, b = mujoco.MjData(m), []
         for c in ctrl:
             d.ctrl[:] = c
@@ -147,7 +177,7 @@ def mjx_vs_native(env, x64: bool = False) -> dict:
 
 
 def measure(episodes: int = 48, length: int = 600, max_hold: int = 20, seed: int = 0, with_mjx: bool = False,
-            hand: dict | None = None, x64: bool = False):
+            hand: dict | None = None, precision: str = "float64"):
     env = make_hand(**(hand or {}))
     params = env.default_params()
     p = params.task(np)
@@ -189,8 +219,8 @@ def measure(episodes: int = 48, length: int = 600, max_hold: int = 20, seed: int
     res["episodes"] = episodes
     res["transitions"] = len(x)
     if with_mjx:
-        res["mjx"] = mjx_vs_native(env, x64)
-        res["mjx_x64"] = x64
+        res["mjx"] = mjx_vs_native(env, precision)
+        res["mjx_precision"] = precision
     res["wall_s"] = time.monotonic() - t0
     return env, res
 
@@ -211,6 +241,9 @@ def table(res: dict) -> list[tuple[str, str, str, str]]:
         rows.append((f"2 arch depth at |x| = {at} mm", f">= {need}", theirs,
                      f"{hi - lo:.1f} ({lo:.0f}..{hi:.0f}, 1-99 %; 5-95 %: {hi5 - lo5:.1f}, n = {n}) "
                      f"{'ok' if hi - lo >= need else 'MISS'}"))
+    tops = [_arch_depth(held, at)[1] for at in (0, 20, 40, 60, 80)]
+    rows.append(("2 arch upper edge y at |x| = 0, 20, 40, 60, 80 mm (99 %)", "about theirs",
+                 "137, 133, 124, 108, 82", ", ".join("-" if not np.isfinite(t) else f"{t:.0f}" for t in tops)))
     mo = res["motion"]
     side = 0.5 * (mo[(1, -1)][0] - mo[(-1, 1)][0])
     rows.append(("3 dx of (1,-1), (-1,1) per their step", "mirror, ~0.15 (g1 - g2)", "+/-0.30",
@@ -234,11 +267,16 @@ def table(res: dict) -> list[tuple[str, str, str, str]]:
                  f"{dmax:.1f} ({', '.join(f'{v:.1f}' for v in res['arc_dist'])}) {'ok' if dmax <= 10 else 'MISS'}"))
     if "mjx" in res:
         mj = res["mjx"]
-        which = "MJX (float64)" if res.get("mjx_x64") else "MJX"
+        which = f"MJX ({res['mjx_precision']})"
         for name in ("close_open0.3", "close_open0.5", "close_open0.7", "grasp_drop"):
             rows.append((f"5 {which} - native qpos, max: {name}", "<= 1e-3", "-",
                          f"{mj[name]:.1e} (without the spin {mj[name + '_no_spin']:.1e}) "
                          f"{'ok' if mj[name] <= 1e-3 else 'MISS'}"))
+        lost = mj["grasps_lost"]
+        mine = lost[res["mjx_precision"]]
+        rows.append((f"5 {which}: grasps lost of 128", "0 (native holds them)", "-",
+                     f"{mine} {'ok' if mine == 0 else 'MISS'}"
+                     + ("" if res["mjx_precision"] == "float32" else f" (float32: {lost['float32']})")))
     ff, fu = res["failed_from"], res["failed_u"]
     edge = (np.abs(ff[:, 0]) > 60) | (ff[:, 1] > 125)
     opening = np.any(fu < 0, axis=1)
@@ -284,7 +322,8 @@ def main(argv=None) -> int:
     ap.add_argument("--max-hold", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--mjx", action="store_true", help="also compare MJX with native MuJoCo (slow on a CPU)")
-    ap.add_argument("--x64", action="store_true", help="with --mjx: MJX in float64 (what float32 costs)")
+    ap.add_argument("--precision", choices=("float32", "float64"), default="float64",
+                    help="with --mjx: MJX's precision (float64: the hand's collect precision; float32: what it costs)")
     ap.add_argument("--hand", action="append", default=[], metavar="KEY=VALUE",
                     help="a HandConfig override, e.g. model_file=/path/to/variant.xml or object_radius=9.6")
     ap.add_argument("--out", default="docs/hand_fidelity.png")
@@ -298,7 +337,7 @@ def main(argv=None) -> int:
             hand[key] = float(value) if key != "model_file" else value
         except ValueError:
             ap.error(f"--hand {kv!r}: {key} needs a number")
-    _, res = measure(args.episodes, args.length, args.max_hold, args.seed, args.mjx, hand, args.x64)
+    _, res = measure(args.episodes, args.length, args.max_hold, args.seed, args.mjx, hand, args.precision)
     rows = table(res)
     w = [max(len(r[i]) for r in rows) for i in range(3)]
     print(f"{'target':<{w[0]}} | {'goal':<{w[1]}} | {'authors':<{w[2]}} | ours")
