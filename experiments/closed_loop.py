@@ -13,7 +13,6 @@ re-run resumes; the summary goes to ``<out>/summary.json`` and ``summary.md``, t
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 from collections.abc import Sequence
 from pathlib import Path
