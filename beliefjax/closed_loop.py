@@ -70,8 +70,9 @@ class ClosedLoopResult:
     """One closed-loop run, host data. states (T + 1, n): the true states (T executed actions);
     observations (T, n); actions (T, m); beliefs (T + 1, M, n): the filter's particles; ess (T,): the
     filter's effective sample size before resampling; plans: one dict per plan (time, solved,
-    actions, step it started at); planning_time: the plans' seconds (compilation excluded); outcome: 'reached', 'failed', 'max_steps', 'plan_ended' (every
-    planned action executed without reaching) or 'unsolved' (the first plan found nothing)."""
+    actions, step it started at); planning_time: the plans' seconds (compilation excluded);
+    outcome: 'reached', 'failed', 'max_steps', 'plan_ended' (every planned action executed without
+    reaching) or 'unsolved' (the first plan found nothing)."""
 
     outcome: str
     reached: bool
