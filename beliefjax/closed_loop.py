@@ -11,8 +11,10 @@ Here the same planner runs in a receding-horizon loop:
    weights ``w_i ~ N(z; x_i, sd^2)``, systematic resampling (``filter_update``). ROBUST plans from
    the filtered particles; STANDARD and MEAN-ONLY, whose beliefs are points, from their mean (the
    filter keeps ``filter_particles`` of its own for them);
-4. stop when the true state lies in the goal's reaching ball, a step failed, ``max_steps`` actions
-   were executed, or a replan finds no plan (the rest of the previous plan is then executed).
+4. replan after every ``execute`` executed actions, or sooner when the plan's actions ran out;
+   with ``execute >= max_steps`` never after the first plan: open-loop execution, the baseline;
+5. stop when the true state lies in the goal's reaching ball, a step failed, ``max_steps`` actions
+   were executed, or no plan is left (a replan that finds none keeps the rest of the previous plan).
 
 Pure functions on device arrays for the belief; the loop itself runs on the host (it talks to the
 true system between steps). Keys are explicit: one run is deterministic given its key.
@@ -106,13 +108,33 @@ def filter_update(particles: jax.Array, observation: jax.Array, sd: jax.Array, *
     return Belief(jnp.where(ok, particles[idx], particles)), ess
 
 
-def _step_fns(model: BeliefModel, env: Env):
-    """Jitted: the true system's step with its observation, and the filter's predict-update step."""
+class JaxSystem:
+    """The env's own stochastic ``step`` as the true system (jitted), from a state drawn by
+    ``init_state``; keys are folded from the seed of ``reset``, so a run is replayed exactly."""
 
-    @jax.jit
-    def true_step(params, s, u, key):
-        s_next, failed = env.step(params, s, u, key=key)
-        return s_next, failed, env.observe(params, s_next)
+    def __init__(self, env: Env, params: Any):
+        self.env, self.params = env, params
+
+        @jax.jit
+        def step(s, u, key):
+            s_next, failed = env.step(params, s, u, key=key)
+            return s_next, failed, env.observe(params, s_next)
+
+        self._step = step
+
+    def reset(self, seed: int) -> np.ndarray:
+        self._key, self._t = jax.random.key(seed), 0
+        self._s = self.env.init_state(self.params, key=jax.random.fold_in(self._key, 2**31 - 1))
+        return np.asarray(self.env.observe(self.params, self._s))
+
+    def step(self, u: np.ndarray) -> tuple[np.ndarray, bool]:
+        self._s, failed, x = self._step(self._s, jnp.asarray(u, jnp.float32), jax.random.fold_in(self._key, self._t))
+        self._t += 1
+        return np.asarray(x), bool(failed)
+
+
+def _belief_step(model: BeliefModel):
+    """Jitted: the filter's predict (Alg. 1, stochastic) and update step."""
 
     @jax.jit
     def belief_step(particles, u, z, sd, key):
@@ -121,7 +143,7 @@ def _step_fns(model: BeliefModel, env: Env):
         b, ess = filter_update(b.particles, z, sd, key=k_f)
         return b.particles, ess
 
-    return true_step, belief_step
+    return belief_step
 
 
 def _planning_belief(config: PlannerConfig, filtered: jax.Array) -> Belief:
@@ -132,25 +154,29 @@ def _planning_belief(config: PlannerConfig, filtered: jax.Array) -> Belief:
 
 
 def run(model: BeliefModel, env: Env, config: PlannerConfig, loop: ClosedLoopConfig, *, key: jax.Array,
-        params: Any = None, goal: Goal | None = None, reach_radius: float | None = None) -> ClosedLoopResult:
+        params: Any = None, system: Any = None, goal: Goal | None = None,
+        reach_radius: float | None = None) -> ClosedLoopResult:
     """One closed-loop execution from a true start state drawn from the start distribution.
 
+    ``params``: the planner's env parameters (its goal, obstacles, workspace); ``system``: the true
+    system, an object with ``reset(seed) -> x`` and ``step(u) -> (x, failed)`` (default:
+    ``JaxSystem(env, params)``; the hand offers native MuJoCo, ``Hand.native_system``).
     ``reach_radius``: the radius of the goal ball the true state must enter (default: the planning
-    radius). ``key`` gives the start state, the start belief, every plan, the true system's noise, the
-    observation noise and the filter (split once each).
+    radius). ``key`` gives the true system's seed, the start belief, every plan, the observation noise
+    and the filter (split once each).
     """
     params = env.default_params() if params is None else params
     goal = planning_goal(env, params, config, goal)
     r_reach = float(goal.radius) if reach_radius is None else float(reach_radius)
     sd = jnp.broadcast_to(jnp.asarray(loop.observation_sd, jnp.float32), (env.state_dim,))
-    k_s0, k_b0, k_plan, k_sys, k_obs, k_filt = jax.random.split(key, 6)
-    s = env.init_state(params, key=k_s0)
-    x = np.asarray(env.observe(params, s))
+    k_sys, k_b0, k_plan, k_obs, k_filt = jax.random.split(key, 5)
+    system = JaxSystem(env, params) if system is None else system
+    x = np.asarray(system.reset(int(jax.random.randint(k_sys, (), 0, 2**31 - 1))))
     point = config.deterministic or config.mean_only
     filtered = (env.initial_belief(params, loop.filter_particles, key=k_b0).particles if point
                 else start_belief(env, params, config, key=k_b0).particles)
     belief = start_belief(env, params, config, key=k_b0)
-    true_step, belief_step = _step_fns(model, env)
+    belief_step = _belief_step(model)
     later = config if loop.replan_time_limit is None else dataclasses.replace(config,
                                                                               time_limit=loop.replan_time_limit)
     states, obs, acts, beliefs, ess, plans = [x], [], [], [np.asarray(filtered)], [], []
@@ -165,7 +191,7 @@ def run(model: BeliefModel, env: Env, config: PlannerConfig, loop: ClosedLoopCon
         if in_goal(x):
             outcome = "reached"
             break
-        if t % loop.execute == 0 or not queue:
+        if t % loop.execute == 0 or (not queue and loop.execute < loop.max_steps):
             res = plan(model, env, belief, config if not plans else later, key=jax.random.fold_in(k_plan, t),
                        env_params=params, goal=goal, reach_radius=r_reach)
             planning_time += res.wall_time  # compilation excluded, as in every table
@@ -180,8 +206,8 @@ def run(model: BeliefModel, env: Env, config: PlannerConfig, loop: ClosedLoopCon
             outcome = "plan_ended"
             break
         u = jnp.asarray(queue.pop(0), jnp.float32)
-        s, failed, x_true = true_step(params, s, u, jax.random.fold_in(k_sys, t))
-        x = np.asarray(x_true)
+        x, failed = system.step(np.asarray(u))
+        x_true = jnp.asarray(x, jnp.float32)
         z = x_true + sd * jax.random.normal(jax.random.fold_in(k_obs, t), x_true.shape, x_true.dtype)
         filtered, e = belief_step(filtered, u, z, sd, jax.random.fold_in(k_filt, t))
         belief = _planning_belief(config, filtered)
@@ -191,7 +217,7 @@ def run(model: BeliefModel, env: Env, config: PlannerConfig, loop: ClosedLoopCon
         beliefs.append(np.asarray(filtered))
         ess.append(float(e))
         t += 1
-        if bool(failed):
+        if failed:
             outcome, valid = "failed", False
             break
     else:

@@ -2,10 +2,13 @@
 
     python -m experiments.closed_loop                       # point2d, the true model, ROBUST, 20 runs
     python -m experiments.closed_loop runs=5 planner=standard out=runs/closed_loop/standard
+    python -m experiments.closed_loop --config-name closed_loop_hand   # the hand among Table 3's obstacles
 
-Run i draws its true start state, its first plan, the system's noise and the observation noise from
-``key(seed + i)``; the open-loop run executes that first plan to its end with the same start and the
-same per-step system noise (``ClosedLoopConfig(execute=max_steps)``: it never replans), so the pair
+On the hand (``closed_loop_hand.yaml``) the true system is native MuJoCo (``Hand.native_system``,
+failing on a drop or on entering an obstacle at its true radius) and the planner sees the obstacles
+inflated and the data's workspace, as in Table 3. Run i draws its true start state, its first plan,
+the system's noise and the observation noise from ``key(seed + i)``; the open-loop run executes that
+first plan to its end with the same start and the same per-step system noise (``ClosedLoopConfig(execute=max_steps)``: it never replans), so the pair
 differs only in the feedback. Each pair is written atomically to ``<out>/runs/run_<i>.json`` and a
 re-run resumes; the summary goes to ``<out>/summary.json`` and ``summary.md``, the trajectories to
 ``<out>/closed_loop.png``.
@@ -65,6 +68,10 @@ def figure(recs: list[dict], env, params, path: Path, reach_radius: float) -> No
     for ax, mode in zip(axes, ("open", "closed")):
         if env.name.startswith("point2d"):
             draw_point2d_map(ax, env, params)
+        if env.name == "hand":  # the planner's (inflated) obstacles
+            obs = env.obstacles(params)
+            for (cx, cy), r in zip(np.asarray(obs.ball_center).reshape(-1, 2), np.asarray(obs.ball_radius).ravel()):
+                ax.add_patch(plt.Circle((cx, cy), r, color="0.6"))
         for r in recs:
             s = np.asarray(r[mode]["states"])
             ax.plot(s[:, 0], s[:, 1], "-", lw=0.8, c="tab:blue" if r[mode]["reached"] else "tab:red", alpha=0.8)
@@ -78,19 +85,46 @@ def figure(recs: list[dict], env, params, path: Path, reach_radius: float) -> No
     plt.close(fig)
 
 
+def hand_setup(env, params, c: dict):
+    """(planner params, a factory of native true systems) for the hand: Table 3's goal, obstacles and workspace."""
+    from experiments.table3 import hand_workspace, trial_params
+
+    h = c["hand"]
+    ws = h["workspace"]
+    workspace, _ = hand_workspace(c["models"]["data"], float(ws["cell"]), int(ws["min_count"]), int(ws["grow"]))
+    exp = dict(goal_radius=float(c["planner"]["goal_radius"]), obstacle_inflation=float(h["obstacle_inflation"]),
+               workspace=ws)
+    plan_params, true_params = trial_params(env, params, np.asarray(h["goal"], float),
+                                            np.asarray(h["obstacles"], float).reshape(-1, 3), exp, workspace)
+    return plan_params, lambda: env.native_system(true_params)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    name = "closed_loop"
+    if argv[:1] == ["--config-name"] and len(argv) >= 2:
+        name, argv = argv[1], argv[2:]
     try:
-        cfg = compose("closed_loop", [*argv, f"hydra.searchpath=[file://{PACKAGE_CONF_DIR}]"], config_dir=CONF_DIR)
+        cfg = compose(name, [*argv, f"hydra.searchpath=[file://{PACKAGE_CONF_DIR}]"], config_dir=CONF_DIR)
         c = to_container(cfg)
         if not (isinstance(c["runs"], int) and c["runs"] >= 1):
             raise ValueError(f"closed_loop: runs = {c['runs']!r} must be an integer >= 1")
         env = env_from_config(cfg.env)
         pcfg = from_dict(dict(c["planner"], time_limit=float(c["time_limit"])))
-        loop = ClosedLoopConfig(**c["loop"])
+        lc = dict(c["loop"])
+        if isinstance(lc.get("observation_sd"), list):
+            lc["observation_sd"] = tuple(lc["observation_sd"])
+        loop = ClosedLoopConfig(**lc)
         blind = ClosedLoopConfig(execute=loop.max_steps, max_steps=loop.max_steps, observation_sd=loop.observation_sd)
         params = env.default_params()
-        model, _ = build_model(model_spec(c["models"]), env, params, progress=bool(c["progress"]))
+        if env.name == "hand":
+            from experiments.table3 import model_spec as hand_spec
+
+            params, make_system = hand_setup(env, params, c)
+            spec = hand_spec(c["models"])
+        else:
+            make_system, spec = (lambda: None), model_spec(c["models"])
+        model, _ = build_model(spec, env, params, progress=bool(c["progress"]))
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -110,10 +144,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             recs.append(json.loads(f.read_text()))
             continue
         key = jax.random.key(int(c["seed"]) + i)
-        rec = dict(run=i, closed=record(run(model, env, pcfg, loop, key=key, params=params,
-                                            reach_radius=float(c["reach_radius"]))),
-                   open=record(run(model, env, pcfg, blind, key=key, params=params,
-                                   reach_radius=float(c["reach_radius"]))))
+        rec = dict(run=i)
+        for mode, lc in (("closed", loop), ("open", blind)):
+            system = make_system()
+            try:
+                rec[mode] = record(run(model, env, pcfg, lc, key=key, params=params, system=system,
+                                       reach_radius=float(c["reach_radius"])))
+            finally:
+                getattr(system, "close", lambda: None)()
         write_json(f, jsonable(rec))
         recs.append(rec)
     summ = summarize(recs)

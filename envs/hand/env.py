@@ -407,6 +407,15 @@ class Hand(Env):
         x = L.observe(np, self.layout, L.actuator_arrays(self.mj_model), qpos, qvel, ctrl)
         return (qpos, qvel, ctrl), x
 
+    def native_system(self, params: HandParams, sim: native.NativeSim | None = None) -> native.NativeSystem:
+        """The true system for closed-loop control (``beliefjax.closed_loop.run``'s ``system``): one
+        native execution, failing on a drop or on entering an obstacle of ``params.obstacles`` (their
+        radii as given: pass the true ones)."""
+        circles = np.concatenate([np.asarray(params.obstacles.ball_center, np.float64).reshape(-1, 2),
+                                  np.asarray(params.obstacles.ball_radius, np.float64).reshape(-1, 1)], axis=1)
+        return native.NativeSystem(sim or self.native_sim(), self.layout, params.task(np), self.config.grasp_steps,
+                                   self.config.substeps, circles)
+
     def rollouts_native(self, params: HandParams, actions: np.ndarray, num: int, seed: int,
                         sim: native.NativeSim | None = None) -> dict[str, np.ndarray]:
         """``num`` executions of a plan ``actions`` (T, 2) in native MuJoCo (the true system), each from

@@ -177,3 +177,41 @@ def rollout_actions(sim: NativeSim, lay: L.Layout, p: dict, steps: tuple[int, in
         alive = alive & ~drop & ~crash
         xs[:, t + 1], alive_t[:, t + 1] = x, alive
     return dict(x=xs, alive=alive_t, dropped=dropped, hit=hit)
+
+
+class NativeSystem:
+    """One execution of the hand in native MuJoCo, step by step, for closed-loop control
+    (``beliefjax.closed_loop``): ``reset(seed)`` grasps from the start distribution, ``step(u)`` applies
+    one action with fresh servo noise, as ``rollout_actions`` does; a step fails on a drop (the env's
+    failure rule or an unstable step) or on the object's centre entering an obstacle (K, 3) circle.
+    ``last_failure``: 'dropped', 'hit' or None."""
+
+    def __init__(self, sim: NativeSim, lay: L.Layout, p: dict, steps: tuple[int, int, int], substeps: int,
+                 obstacles: np.ndarray):
+        self.sim, self.lay, self.p, self.steps, self.substeps = sim, lay, p, steps, substeps
+        self.obstacles = np.asarray(obstacles, np.float64).reshape(-1, 3)
+        self.act = L.actuator_arrays(sim.model)
+        self.last_failure = None
+
+    def close(self) -> None:
+        self.sim.close()
+
+    def _observe(self) -> np.ndarray:
+        return L.observe(np, self.lay, self.act, self.qpos, self.qvel, self.ctrl)[0]
+
+    def reset(self, seed: int) -> np.ndarray:
+        self.rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5e7]))
+        self.qpos, self.qvel, self.ctrl = grasp(self.sim, self.lay, self.steps, *sample_grasps(self.rng, self.p, 1))
+        self.last_failure = None
+        return self._observe()
+
+    def step(self, u: np.ndarray) -> tuple[np.ndarray, bool]:
+        noise = self.p["servo_noise"] * self.rng.standard_normal((1, 2))
+        ctrl = L.servo_targets(np, self.lay, self.p, self.ctrl, np.asarray(u, np.float64).reshape(1, 2), noise)
+        self.qpos, self.qvel, stable = self.sim.run_checked(self.qpos, self.qvel, ctrl[:, None], nstep=self.substeps)
+        self.ctrl = ctrl
+        x = self._observe()
+        drop = bool(L.failed(np, self.lay, self.act, self.p, self.qpos, self.qvel, self.ctrl)[0] or not stable[0])
+        hit = bool(np.any(np.sum((x[None, :2] - self.obstacles[:, :2]) ** 2, -1) <= self.obstacles[:, 2] ** 2))
+        self.last_failure = "dropped" if drop else "hit" if hit else None
+        return x, drop or hit
