@@ -8,10 +8,10 @@ On the hand (``closed_loop_hand.yaml``) the true system is native MuJoCo (``Hand
 failing on a drop or on entering an obstacle at its true radius) and the planner sees the obstacles
 inflated and the data's workspace, as in Table 3. Run i draws its true start state, its first plan,
 the system's noise and the observation noise from ``key(seed + i)``; the open-loop run executes that
-first plan to its end with the same start and the same per-step system noise (``ClosedLoopConfig(execute=max_steps)``: it never replans), so the pair
-differs only in the feedback. Each pair is written atomically to ``<out>/runs/run_<i>.json`` and a
-re-run resumes; the summary goes to ``<out>/summary.json`` and ``summary.md``, the trajectories to
-``<out>/closed_loop.png``.
+first plan to its end with the same start and the same per-step system noise
+(``ClosedLoopConfig(execute=max_steps)``: it never replans), so the pair differs only in the feedback.
+Each pair is written atomically to ``<out>/runs/run_<i>.json`` and a re-run resumes; the summary goes
+to ``<out>/summary.json`` and ``summary.md``, the trajectories to ``<out>/closed_loop.png``.
 """
 
 from __future__ import annotations
