@@ -75,6 +75,13 @@ def test_closed_loop_run_on_point2d(point2d):
     assert a.beliefs.shape[1] == 420
     err = np.abs(a.beliefs[1:].mean(1) - a.states[1:])
     assert np.all(err < 0.03), err.max()
+    # open loop (execute >= max_steps): one plan, executed as planned from the same start
+    blind = run(model, env, cfg, ClosedLoopConfig(execute=60, max_steps=60), key=jax.random.key(2 if a is runs[0]
+                                                                                                else 5),
+                params=params, reach_radius=0.1)
+    assert len(blind.plans) == 1 and len(blind.actions) <= blind.plans[0]["actions"]
+    np.testing.assert_array_equal(blind.states[0], a.states[0])
+    np.testing.assert_array_equal(blind.actions[:4], a.actions[:4])  # the same first plan
     if a.reached:
         assert np.linalg.norm(a.states[-1] - np.asarray(env.goal(params).center)) <= 0.1
 
