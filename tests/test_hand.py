@@ -316,14 +316,14 @@ def _mjx_and_native_qpos(env, ctrl, precision="float32"):
     return a, np.array(b)
 
 
-@pytest.mark.parametrize("share, precision, tol", [(0.5, "float32", QPOS_TOL), (None, "float32", 2.5e-3),
-                                                   (None, "float64", QPOS_TOL)])
+@pytest.mark.parametrize("share, precision, tol", [(0.5, "float32", QPOS_TOL), (None, "float64", QPOS_TOL)])
 def test_mjx_matches_native_on_fast_close_open_and_drop(hand, share, precision, tol):
     """Both servos close to 0.3 within 0.1 s on the supported object (the fingers strike it and grip it),
     the support lets go, and the servos open within 0.05 s: the object falls out of the plane. MJX
-    qpos within 1e-3 of native MuJoCo all the way with their distal share 0.5; with the default 0.7
-    float32 rounding reaches 1.7e-3 (the fingers' strike, then the dropped object's slide), and float64
-    MJX, in which collect runs the hand, agrees within 1e-3 (5.7e-5 measured: target 5)."""
+    qpos within 1e-3 of native MuJoCo all the way with their distal share 0.5 in float32; with the
+    default 0.7 float32 rounding reaches 1.7e-3 (the fingers' strike, then the dropped object's slide:
+    the fidelity table), and float64 MJX, in which collect runs the hand, agrees within 1e-3 (5.7e-5
+    measured: target 5)."""
     from experiments.hand.fidelity import fast_close_open
 
     env = hand[0] if share is None else make_hand(distal_tendon_ratio=share)

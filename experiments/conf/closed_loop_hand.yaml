@@ -8,7 +8,7 @@ defaults:
   - _self_
 
 out: runs/closed_loop/hand_${models.kind}_${planner.algorithm}
-planner: {batch: 6, goal_radius: 7.0, dominance_radius: 0.5, selection_temperature: 5.0}  # mm, as Table 3
+planner: {batch: 1, goal_radius: 7.0, dominance_radius: 0.5, selection_temperature: 5.0}  # K = 1 and mm, as Table 3
 runs: 4
 seed: 0
 time_limit: 30.0             # seconds for the first plan (the open-loop plan)
