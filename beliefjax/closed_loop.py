@@ -133,17 +133,13 @@ class JaxSystem:
         return np.asarray(x), bool(failed)
 
 
-def _belief_step(model: BeliefModel):
-    """Jitted: the filter's predict (Alg. 1, stochastic) and update step."""
-
-    @jax.jit
-    def belief_step(particles, u, z, sd, key):
-        k_p, k_f = jax.random.split(key)
-        b, _ = propagate(model, Belief(particles), u, key=k_p)
-        b, ess = filter_update(b.particles, z, sd, key=k_f)
-        return b.particles, ess
-
-    return belief_step
+@jax.jit
+def _belief_step(model: BeliefModel, particles, u, z, sd, key):
+    """The filter's predict (Alg. 1, stochastic) and update step (one compile per model structure)."""
+    k_p, k_f = jax.random.split(key)
+    b, _ = propagate(model, Belief(particles), u, key=k_p)
+    b, ess = filter_update(b.particles, z, sd, key=k_f)
+    return b.particles, ess
 
 
 def _planning_belief(config: PlannerConfig, filtered: jax.Array) -> Belief:
@@ -176,7 +172,6 @@ def run(model: BeliefModel, env: Env, config: PlannerConfig, loop: ClosedLoopCon
     filtered = (env.initial_belief(params, loop.filter_particles, key=k_b0).particles if point
                 else start_belief(env, params, config, key=k_b0).particles)
     belief = start_belief(env, params, config, key=k_b0)
-    belief_step = _belief_step(model)
     later = config if loop.replan_time_limit is None else dataclasses.replace(config,
                                                                               time_limit=loop.replan_time_limit)
     states, obs, acts, beliefs, ess, plans = [x], [], [], [np.asarray(filtered)], [], []
@@ -192,12 +187,19 @@ def run(model: BeliefModel, env: Env, config: PlannerConfig, loop: ClosedLoopCon
             outcome = "reached"
             break
         if t % loop.execute == 0 or (not queue and loop.execute < loop.max_steps):
-            res = plan(model, env, belief, config if not plans else later, key=jax.random.fold_in(k_plan, t),
-                       env_params=params, goal=goal, reach_radius=r_reach)
-            planning_time += res.wall_time  # compilation excluded, as in every table
-            plans.append(dict(step=t, solved=bool(res.solved), time=round(res.wall_time, 3),
-                              actions=int(len(res.actions)), stop_reason=res.stop_reason))
-            if res.solved and len(res.actions):
+            try:
+                res = plan(model, env, belief, config if not plans else later, key=jax.random.fold_in(k_plan, t),
+                           env_params=params, goal=goal, reach_radius=r_reach)
+            except ValueError as e:  # a filtered belief the planner refuses (its mean in an inflated obstacle)
+                if not plans:
+                    raise
+                plans.append(dict(step=t, solved=False, time=0.0, actions=0, stop_reason=f"refused: {e}"))
+                res = None
+            if res is not None:
+                planning_time += res.wall_time  # compilation excluded, as in every table
+                plans.append(dict(step=t, solved=bool(res.solved), time=round(res.wall_time, 3),
+                                  actions=int(len(res.actions)), stop_reason=res.stop_reason))
+            if res is not None and res.solved and len(res.actions):
                 queue = [np.asarray(a) for a in res.actions]
             elif not plans[:-1]:
                 outcome = "unsolved"
@@ -209,7 +211,7 @@ def run(model: BeliefModel, env: Env, config: PlannerConfig, loop: ClosedLoopCon
         x, failed = system.step(np.asarray(u))
         x_true = jnp.asarray(x, jnp.float32)
         z = x_true + sd * jax.random.normal(jax.random.fold_in(k_obs, t), x_true.shape, x_true.dtype)
-        filtered, e = belief_step(filtered, u, z, sd, jax.random.fold_in(k_filt, t))
+        filtered, e = _belief_step(model, filtered, u, z, sd, jax.random.fold_in(k_filt, t))
         belief = _planning_belief(config, filtered)
         states.append(x)
         obs.append(np.asarray(z))
