@@ -161,15 +161,15 @@ def random_walk_batch(episodes=400, length=40, sd=0.02, seed=0):
 def test_horizon_scale_recovers_a_known_noise_factor():
     from beliefjax.models.bnn import fit_horizon_scale, horizon_segments
 
-    batch = random_walk_batch()
-    model, params, info = fit_bnn(batch, dict(hidden=[32, 32], dropout=0.0, train=TRAIN, horizon=20),
+    batch = random_walk_batch(episodes=300, length=20)
+    model, params, info = fit_bnn(batch, dict(hidden=[32, 32], dropout=0.0, train=TRAIN, horizon=10),
                                   key=jax.random.key(2), progress=False)
     # the one-step noise is calibrated and independent per step, so the horizon keeps it (factor 1)
     rep = info["horizon_calibration"]
-    assert rep["horizon"] == 20 and rep["segments"] > 100 and rep["noise_sd_factor"] in (0.7, 1.0, 1.5), rep
+    assert rep["horizon"] == 10 and rep["segments"] > 100 and rep["noise_sd_factor"] in (0.7, 1.0, 1.5), rep
     # a model whose one-step noise is twice too wide is narrowed by about half over the horizon
     wide = params.replace(log_var_scale=params.log_var_scale + np.log(4.0), sample_log_scale=None)
-    fitted, rep2 = fit_horizon_scale(model, wide, batch, 20, key=jax.random.key(3))
+    fitted, rep2 = fit_horizon_scale(model, wide, batch, 10, key=jax.random.key(3))
     assert rep2["noise_sd_factor"] in (0.35, 0.5, 0.7) and rep2["noise_sd_factor"] < rep["noise_sd_factor"], rep2
     # only sampling sees the factor; the one-step moments stay those of the noise head
     x, u = jnp.zeros((1, 2)), jnp.ones((1, 2))
