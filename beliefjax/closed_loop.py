@@ -168,10 +168,9 @@ def run(model: BeliefModel, env: Env, config: PlannerConfig, loop: ClosedLoopCon
     k_sys, k_b0, k_plan, k_obs, k_filt = jax.random.split(key, 5)
     system = JaxSystem(env, params) if system is None else system
     x = np.asarray(system.reset(int(jax.random.randint(k_sys, (), 0, 2**31 - 1))))
-    point = config.deterministic or config.mean_only
-    filtered = (env.initial_belief(params, loop.filter_particles, key=k_b0).particles if point
-                else start_belief(env, params, config, key=k_b0).particles)
     belief = start_belief(env, params, config, key=k_b0)
+    point = config.deterministic or config.mean_only  # the filter keeps particles of its own for them
+    filtered = env.initial_belief(params, loop.filter_particles, key=k_b0).particles if point else belief.particles
     later = config if loop.replan_time_limit is None else dataclasses.replace(config,
                                                                               time_limit=loop.replan_time_limit)
     states, obs, acts, beliefs, ess, plans = [x], [], [], [np.asarray(filtered)], [], []

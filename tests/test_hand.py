@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from beliefjax.envs.hand import HandConfig, convex_hull, fit_initial_belief, make_hand, workspace_from_positions
 from beliefjax.envs.hand import layout as L
-from beliefjax.envs.hand.env import _GRID
+from beliefjax.envs.hand.env import _GRID, step_data
 from mujoco import mjx
 
 import beliefjax
@@ -302,12 +302,7 @@ def _mjx_and_native_qpos(env, ctrl, precision="float32"):
             d = mjx.step(mx, d.replace(ctrl=c))
             return d, d.qpos
 
-        def run(c):
-            d0 = mjx.make_data(mx)  # under x64 a step returns some integer fields as int64
-            d0 = jax.tree.map(lambda a, t: a.astype(t.dtype), d0, jax.eval_shape(lambda d: mjx.step(mx, d), d0))
-            return jax.lax.scan(body, d0, c)[1]
-
-        a = np.asarray(jax.jit(run)(jnp.asarray(ctrl, precision)))
+        a = np.asarray(jax.jit(lambda c: jax.lax.scan(body, step_data(mx), c)[1])(jnp.asarray(ctrl, precision)))
     d, b = mujoco.MjData(m), []
     for c in ctrl:
         d.ctrl[:] = c

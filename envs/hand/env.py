@@ -229,6 +229,19 @@ def set_distal_tendon_ratio(m: mujoco.MjModel, ratio: float, source: str = "mode
         m.wrap_prm[wraps[0]] = ratio
 
 
+def step_data(model: mjx.Model) -> mjx.Data:
+    """``mjx.make_data(model)`` with the dtypes ``mjx.step`` returns, so that it can be a scan's carry
+    (under jax_enable_x64 a step returns some integer fields as int64)."""
+    d = mjx.make_data(model)
+    return jax.tree.map(lambda a, t: a.astype(t.dtype), d, jax.eval_shape(lambda d: mjx.step(model, d), d))
+
+
+def obstacle_circles(params: HandParams) -> np.ndarray:
+    """``params.obstacles`` as (K, 3) float64 circles (x, y, r) in mm, for the native backend."""
+    return np.concatenate([np.asarray(params.obstacles.ball_center, np.float64).reshape(-1, 2),
+                           np.asarray(params.obstacles.ball_radius, np.float64).reshape(-1, 1)], axis=1)
+
+
 @dataclasses.dataclass(frozen=True)
 class Hand(Env):
     config: HandConfig = HandConfig()
@@ -301,9 +314,7 @@ class Hand(Env):
     def simulate(self, params: HandParams, s: HandState, ctrl: jax.Array, num_steps: int | None = None) -> HandState:
         """Physics steps from s: ``ctrl`` (K, nu) one control per step, or (nu,) held for ``num_steps``."""
         model = params.model
-        d = mjx.make_data(model).replace(qpos=s.qpos, qvel=s.qvel)
-        # under jax_enable_x64 a step returns some integer fields as int64: give the scan's carry its dtypes
-        d = jax.tree.map(lambda a, t: a.astype(t.dtype), d, jax.eval_shape(lambda d: mjx.step(model, d), d))
+        d = step_data(model).replace(qpos=s.qpos, qvel=s.qvel)
         if ctrl.ndim == 1:
             def body(d, _):
                 return mjx.step(model, d), None
@@ -411,10 +422,8 @@ class Hand(Env):
         """The true system for closed-loop control (``beliefjax.closed_loop.run``'s ``system``): one
         native execution, failing on a drop or on entering an obstacle of ``params.obstacles`` (their
         radii as given: pass the true ones)."""
-        circles = np.concatenate([np.asarray(params.obstacles.ball_center, np.float64).reshape(-1, 2),
-                                  np.asarray(params.obstacles.ball_radius, np.float64).reshape(-1, 1)], axis=1)
         return native.NativeSystem(sim or self.native_sim(), self.layout, params.task(np), self.config.grasp_steps,
-                                   self.config.substeps, circles)
+                                   self.config.substeps, obstacle_circles(params))
 
     def rollouts_native(self, params: HandParams, actions: np.ndarray, num: int, seed: int,
                         sim: native.NativeSim | None = None) -> dict[str, np.ndarray]:
@@ -423,8 +432,7 @@ class Hand(Env):
         a drop or on the object's centre entering an obstacle of ``params.obstacles`` (their true radii).
         Deterministic given ``seed``. Returns ``native.rollout_actions``'s arrays."""
         rng = np.random.default_rng(np.random.SeedSequence([seed, 0x7a3]))
-        circles = np.concatenate([np.asarray(params.obstacles.ball_center, np.float64).reshape(-1, 2),
-                                  np.asarray(params.obstacles.ball_radius, np.float64).reshape(-1, 1)], axis=1)
+        circles = obstacle_circles(params)
         own = sim is None
         sim = self.native_sim() if own else sim
         try:

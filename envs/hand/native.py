@@ -140,6 +140,12 @@ def collect_shard(sim: NativeSim, lay: L.Layout, p: dict, steps: tuple[int, int,
     return out
 
 
+def inside(x: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+    """(N,) bool: the object centre of states ``x`` (N, >= 2), in mm, lies in one of the (K, 3) circles."""
+    d2 = np.sum((x[:, None, :2] - obstacles[None, :, :2]) ** 2, -1)
+    return np.any(d2 <= obstacles[None, :, 2] ** 2, -1)
+
+
 def rollout_actions(sim: NativeSim, lay: L.Layout, p: dict, steps: tuple[int, int, int], substeps: int,
                     actions: np.ndarray, rng: np.random.Generator, num: int, obstacles: np.ndarray) -> dict:
     """Open-loop executions of a plan: ``num`` grasps drawn as the start distribution, then the action
@@ -169,8 +175,7 @@ def rollout_actions(sim: NativeSim, lay: L.Layout, p: dict, steps: tuple[int, in
         ctrl = np.where(alive[:, None], ctrl_next, ctrl)
         x_new = L.observe(np, lay, act, qpos, qvel, ctrl)
         drop = (L.failed(np, lay, act, p, qpos, qvel, ctrl) | ~stable) & alive
-        d2 = np.sum((x_new[:, None, :2] - obstacles[None, :, :2]) ** 2, -1)
-        crash = np.any(d2 <= obstacles[None, :, 2] ** 2, -1) & alive & ~drop
+        crash = inside(x_new, obstacles) & alive & ~drop
         x = np.where(alive[:, None], x_new, x)
         dropped |= drop
         hit |= crash
@@ -212,6 +217,6 @@ class NativeSystem:
         self.ctrl = ctrl
         x = self._observe()
         drop = bool(L.failed(np, self.lay, self.act, self.p, self.qpos, self.qvel, self.ctrl)[0] or not stable[0])
-        hit = bool(np.any(np.sum((x[None, :2] - self.obstacles[:, :2]) ** 2, -1) <= self.obstacles[:, 2] ** 2))
+        hit = bool(inside(x[None], self.obstacles)[0])
         self.last_failure = "dropped" if drop else "hit" if hit else None
         return x, drop or hit

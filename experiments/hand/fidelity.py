@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from beliefjax.envs.hand import layout as L
 from beliefjax.envs.hand import make_hand, native
-from beliefjax.envs.hand.env import _GRID
+from beliefjax.envs.hand.env import _GRID, step_data
 
 # --- the authors' Gazebo T42, hand frame, mm ------------------------------------------------------
 THEIR_START = (0.0, 119.0)  # after the grasp: (0 +/- 1.5, 118-120), spread about 1.4 mm per axis
@@ -154,10 +154,7 @@ def _mjx_vs_native(env, precision: str) -> dict:
         def body(d, c):
             d = mjx.step(mx, d.replace(ctrl=c))
             return d, d.qpos
-        d0 = mjx.make_data(mx)
-        # under x64 a step returns some integer fields as int64: give the carry the step's dtypes
-        d0 = jax.tree.map(lambda a, t: a.astype(t.dtype), d0, jax.eval_shape(lambda d: mjx.step(mx, d), d0))
-        return jax.lax.scan(body, d0, ctrl)[1]
+        return jax.lax.scan(body, step_data(mx), ctrl)[1]
 
     out = {}
     spin = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "obj_spin")
