@@ -16,7 +16,8 @@ def main(argv=None):
     ap.add_argument("--max-points", type=int, default=60_000)
     args = ap.parse_args(argv)
     manifest = data.read_manifest(args.dataset)
-    env = make(manifest["env"], **{k: v for k, v in manifest["collect"]["env_config"].items() if k != "name"})
+    env_config = (manifest.get("collect") or manifest.get("imported") or {}).get("env_config") or {}
+    env = make(manifest["env"], **{k: v for k, v in env_config.items() if k != "name"})
     plot_point2d_dataset(data.load(args.dataset), env, args.out, max_points=args.max_points)
     print(f"wrote {args.out}")
 

@@ -10,8 +10,8 @@ ROOT = Path(__file__).resolve().parents[1]
 # Folders of the installed namespace: beliefjax/ itself, envs/ as beliefjax.envs, models/ as beliefjax.mjcf.
 TREES = {"beliefjax": ROOT / "beliefjax", "beliefjax.envs": ROOT / "envs", "beliefjax.mjcf": ROOT / "models"}
 # The faces: CLIs and configs. The library's core never imports them, nor Hydra or matplotlib.
-FACES = {"beliefjax.collect", "beliefjax.train", "beliefjax.demo", "beliefjax.plan", "beliefjax.config",
-         "beliefjax.viz", "beliefjax.pipeline"}
+FACES = {"beliefjax.collect", "beliefjax.importer", "beliefjax.train", "beliefjax.demo", "beliefjax.plan",
+         "beliefjax.config", "beliefjax.viz", "beliefjax.pipeline"}
 CORE_PREFIXES = ("beliefjax.belief", "beliefjax.models", "beliefjax.planner", "beliefjax.env", "beliefjax.types",
                  "beliefjax.data", "beliefjax.rollout", "beliefjax.envs", "beliefjax.dataclass_config")
 
