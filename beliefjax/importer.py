@@ -188,10 +188,13 @@ def _read_csv(path: Path, layout: str) -> dict[str, Any]:
                                f"(found {[prefix + str(c) for c, _ in cols]})")
         return [i for _, i in cols]
 
-    body = rows[1:]
-    for r, row in enumerate(body):
+    body = []
+    for r, row in enumerate(rows[1:]):
+        if not row:  # a blank line
+            continue
         if len(row) != len(header):
-            raise RecordingError(f"{path}: row {r + 2} has {len(row)} fields, the header {len(header)}")
+            raise RecordingError(f"{path}: line {r + 2} has {len(row)} fields, the header {len(header)}")
+        body.append(row)
     try:
         table = np.array([[float(v) for v in row] for row in body], np.float64).reshape(len(body), len(header))
     except ValueError as e:

@@ -167,6 +167,9 @@ def test_errors_name_the_file_and_the_record(point2d, tmp_path):
         import_recordings(point2d, [tmp_path / "short.npz"], tmp_path / "o2")
     with pytest.raises(RecordingError, match=r"state_columns asks for column 5"):
         import_recordings(point2d, [tmp_path / "bad.npz"], tmp_path / "o2", ImportConfig(state_columns=(0, 5)))
+    (tmp_path / "short.csv").write_text("x0,x1,u0,u1,x_next0,x_next1\n1,2,1,1,3,4\n\n5,6\n")
+    with pytest.raises(RecordingError, match=r"short.csv: line 4 has 2 fields, the header 6"):
+        import_recordings(point2d, [tmp_path / "short.csv"], tmp_path / "o2")
     (tmp_path / "rec.txt").write_text("1 2 3")
     with pytest.raises(RecordingError, match=r"rec.txt: cannot tell the format from the suffix '.txt'"):
         import_recordings(point2d, [tmp_path / "rec.txt"], tmp_path / "o2")
