@@ -18,7 +18,8 @@ from mujoco import mjx
 import beliefjax
 from beliefjax.collect import CollectConfig, as_precision, collect
 
-# float32 MJX against float64 MuJoCo, as MJX's own tests compare them (absolute, per quantity)
+# MJX, in the precision collect runs the hand in (float64: Hand.collect_precision), against native MuJoCo
+# (absolute, per quantity)
 POS_TOL_MM = 0.05
 LOAD_TOL = 1e-3
 QPOS_TOL = 1e-3
@@ -39,9 +40,12 @@ def _vmapped(env):
 
 
 @pytest.fixture(scope="module")
-def mjx_fns(hand):
-    """Compiled once (float32): the costly part of these tests."""
-    return _vmapped(hand[0])
+def mjx64(hand):
+    """The hand's MJX in float64, as collect runs it: (grasp, step, observe) and the params. Compiled at
+    first use, once for the module (the costly part of these tests); call them under ``jax.enable_x64``."""
+    env, params = hand
+    with jax.enable_x64(True):
+        return _vmapped(env), as_precision(params, "float64")
 
 
 def _starts(n, seed):
@@ -102,25 +106,22 @@ def test_mjcf_loads_in_mjx_with_capsule_contacts(hand):
     assert env.collect_backends() == ("mjx", "native")
 
 
-@pytest.mark.parametrize("precision", [
-    pytest.param("float32", marks=pytest.mark.xfail(
-        strict=True, reason="float32 MJX loses the object in the third of these grasps at step 143 of the close (the "
-        "left finger's impact; 5 of 128 grasps are lost at the distal share 0.5 and at 0.7 alike; float64 MJX and "
-        "native MuJoCo hold it): docs/hand.md, Known limitations")),
-    "float64"])  # the precision collect's MJX backend runs the hand in (HandEnv.collect_precision)
-def test_mjx_matches_native_mj_step(hand, mjx_fns, precision):
-    """Grasp (350 physics steps) and two actions: MJX against native ``mujoco.mj_step``."""
-    env, params = hand
-    with jax.enable_x64(precision == "float64"):
-        _grasp_and_steps_match_native(env, params, mjx_fns if precision == "float32" else _vmapped(env), precision)
+def test_mjx_matches_native_mj_step(hand, mjx64):
+    """Grasp (350 physics steps) and two actions: float64 MJX against native ``mujoco.mj_step``. (In
+    float32 MJX loses the object in the third of these grasps, at step 143 of the close, the left
+    finger's impact; 7 of 128 grasps are lost: docs/hand.md, target 5.)"""
+    env = hand[0]
+    (grasp, step, observe), params = mjx64
+    with jax.enable_x64(True):
+        _grasp_and_steps_match_native(env, params, (grasp, step, observe))
 
 
-def _grasp_and_steps_match_native(env, params, fns, precision):
+def _grasp_and_steps_match_native(env, params, fns):
     grasp, step, observe = fns
-    dt = jnp.dtype(precision)
+    dt = jnp.float64
     start, targets = _starts(4, seed=1)
     # no servo noise: both sides see the same controls
-    params0 = as_precision(params.replace(servo_noise=jnp.zeros(())), precision)
+    params0 = params.replace(servo_noise=jnp.zeros((), dt))
     s = grasp(params0, jnp.asarray(start, dt), jnp.asarray(targets, dt))
     u = jnp.asarray(np.tile([1.0, -1.0], (4, 1)), jnp.float32)
     keys = jax.random.split(jax.random.key(0), 4)
@@ -156,18 +157,19 @@ def test_load_formula_is_the_actuatorfrc_sensor(hand):
     assert np.all(x[:, 2:] > 0.03)  # a grasp loads both servos
 
 
-def test_grasp_holds_without_action(hand, mjx_fns):
+def test_grasp_holds_without_action(hand, mjx64):
     env, params = hand
     # MJX: a few steps of u = 0
-    grasp, step, observe = mjx_fns
+    (grasp, step, observe), p64 = mjx64
     start, targets = _starts(4, seed=3)
-    s = grasp(params, jnp.asarray(start, jnp.float32), jnp.asarray(targets, jnp.float32))
-    x0 = np.asarray(observe(params, s))
-    zero = jnp.zeros((4, 2), jnp.float32)
-    for k in range(3):
-        s, f = step(params, s, zero, jax.random.split(jax.random.key(k), 4))
-        assert not np.asarray(f).any()
-    assert np.abs(np.asarray(observe(params, s))[:, :2] - x0[:, :2]).max() < 0.5
+    with jax.enable_x64(True):
+        s = grasp(p64, jnp.asarray(start), jnp.asarray(targets))
+        x0 = np.asarray(observe(p64, s))
+        zero = jnp.zeros((4, 2), jnp.float32)
+        for k in range(3):
+            s, f = step(p64, s, zero, jax.random.split(jax.random.key(k), 4))
+            assert not np.asarray(f).any()
+        assert np.abs(np.asarray(observe(p64, s))[:, :2] - x0[:, :2]).max() < 0.5
     # native, same MJCF: 300 actions' worth (30 s) of holding still
     with env.native_sim() as sim:
         (qpos, qvel, ctrl), x0 = env.grasps_native(params, 8, seed=4, sim=sim)
@@ -274,7 +276,7 @@ def test_failure_rule_is_the_authors(hand):
     assert fails(v=v)
 
 
-def test_opening_both_fingers_drops_the_object(hand, mjx_fns):
+def test_opening_both_fingers_drops_the_object(hand, mjx64):
     env, params = hand
     fast = params.replace(lam=jnp.asarray(0.01))  # open in a few steps (the rule also fails a command < 0.003)
     with env.native_sim() as sim:
@@ -282,14 +284,16 @@ def test_opening_both_fingers_drops_the_object(hand, mjx_fns):
         xs, fails = _apply(env, fast, sim, state, np.array([-1.0, -1.0]), 12)
     assert fails.any(0).all()
     # MJX flags the same failure
-    grasp, step, observe = mjx_fns
+    (grasp, step, observe), p64 = mjx64
     start, targets = _starts(4, seed=9)
-    s = grasp(params, jnp.asarray(start, jnp.float32), jnp.asarray(targets, jnp.float32))
-    opened = jnp.full((4, 2), -1.0, jnp.float32)
-    failed = np.zeros(4, bool)
-    for k in range(12):
-        s, f = step(fast, s, opened, jax.random.split(jax.random.key(10 + k), 4))
-        failed |= np.asarray(f)
+    with jax.enable_x64(True):
+        s = grasp(p64, jnp.asarray(start), jnp.asarray(targets))
+        opened = jnp.full((4, 2), -1.0, jnp.float32)
+        failed = np.zeros(4, bool)
+        fast64 = p64.replace(lam=jnp.asarray(0.01, jnp.float64))
+        for k in range(12):
+            s, f = step(fast64, s, opened, jax.random.split(jax.random.key(10 + k), 4))
+            failed |= np.asarray(f)
     assert failed.all()
 
 
@@ -311,19 +315,18 @@ def _mjx_and_native_qpos(env, ctrl, precision="float32"):
     return a, np.array(b)
 
 
-@pytest.mark.parametrize("share, precision, tol", [(0.5, "float32", QPOS_TOL), (None, "float64", QPOS_TOL)])
-def test_mjx_matches_native_on_fast_close_open_and_drop(hand, share, precision, tol):
+def test_mjx_matches_native_on_fast_close_open_and_drop(hand):
     """Both servos close to 0.3 within 0.1 s on the supported object (the fingers strike it and grip it),
-    the support lets go, and the servos open within 0.05 s: the object falls out of the plane. MJX
-    qpos within 1e-3 of native MuJoCo all the way with their distal share 0.5 in float32; with the
-    default 0.7 float32 rounding reaches 1.7e-3 (the fingers' strike, then the dropped object's slide:
-    the fidelity table), and float64 MJX, in which collect runs the hand, agrees within 1e-3 (5.7e-5
-    measured: target 5)."""
+    the support lets go, and the servos open within 0.05 s: the object falls out of the plane. Float64
+    MJX, in which collect runs the hand, keeps qpos within 1e-3 of native MuJoCo all the way (5.7e-5
+    measured: target 5; in float32 rounding reaches 7.4e-3, the fingers' strike and then the dropped
+    object's slide: the fidelity table)."""
     from experiments.hand.fidelity import fast_close_open
 
-    env = hand[0] if share is None else make_hand(distal_tendon_ratio=share)
+    env = hand[0]
     ctrl = fast_close_open(env.layout, env.mj_model.nu, 0.3)
-    a, b = _mjx_and_native_qpos(env, ctrl, precision)
+    a, b = _mjx_and_native_qpos(env, ctrl, "float64")
+    tol = QPOS_TOL
     z = 1000 * (b[:, env.layout.obj_qadr[2]] + env.layout.obj_offset[2])
     assert np.abs(z[:150]).max() < 1.0 and z[-1] < -100  # held while closed, then dropped
     np.testing.assert_allclose(a, b, atol=tol)
