@@ -14,15 +14,18 @@ def test_duration_is_k_steps_of_the_held_torque():
     p1, p5 = one.default_params(), many.default_params()
     s = jnp.array([0.3, -0.2, 0.5, -0.4])
     key = jax.random.key(3)
+    # jitted once each (the same functions, without op-by-op dispatch of every integrator step)
+    step1 = jax.jit(lambda x, u: one.step(p1, x, u, key=key))
+    step5 = jax.jit(lambda x, u: many.step(p5, x, u, key=key))
     for k in range(1, 6):
         for tau in (0.3, -0.45):  # below the noise threshold: no noise, so k single steps are the reference
             x = s
             for _ in range(k):
-                x, failed = one.step(p1, x, jnp.array([tau]), key=key)
+                x, failed = step1(x, jnp.array([tau]))
                 assert not bool(failed)
             # any duration value that rounds to k gives k steps
             for d in (k - 0.49, k, k + 0.49):
-                y, failed = many.step(p5, s, jnp.array([tau, d]), key=key)
+                y, failed = step5(s, jnp.array([tau, d]))
                 assert not bool(failed)
                 np.testing.assert_allclose(np.asarray(y), np.asarray(x), rtol=1e-5, atol=1e-5)
 

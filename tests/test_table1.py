@@ -14,7 +14,7 @@ def table1():
 
 
 def _args(out, *extra):
-    return ["experiment=table1_smoke", "experiment.time_limit=4", "experiment.rollouts=6", f"out={out}", *extra]
+    return ["experiment=table1_smoke", "experiment.time_limit=3", "experiment.rollouts=6", f"out={out}", *extra]
 
 
 def test_table1_tiny_run_outputs_consistent(tmp_path, table1, capsys):
@@ -32,7 +32,7 @@ def test_table1_tiny_run_outputs_consistent(tmp_path, table1, capsys):
                 assert len(ro["states"][0]) == len(r["path"]["actions"]) + 1
                 assert all(v or not g for v, g in zip(ro["valid"], ro["reached"]))
                 assert r["reached_rate"] == pytest.approx(sum(ro["reached"]) / 6)
-                assert r["initial_solution_time"] <= 4.0 + 1.0
+                assert r["initial_solution_time"] <= 3.0 + 1.0
             else:
                 assert r["num_rollouts"] == 0 and r["reached_rate"] is None
     # trials.csv has one row a trial, and table1.md shows the aggregates of table1.csv
