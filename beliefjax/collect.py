@@ -160,23 +160,15 @@ def compact(rec: dict[str, np.ndarray], first_episode: int) -> dict[str, np.ndar
 # --------------------------------------------------------------------------------------------------
 def _check_out(out: Path, record: dict[str, Any]) -> dict | None:
     """Validate ``out``; return the existing manifest when resuming, None for a fresh start."""
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"collect: out = {str(out)!r} is a file, not a directory; nothing was written")
-    if not out.exists():
+    manifest = data.existing_manifest(out, "collect")
+    if manifest is None:
         return None
-    if not (out / data.MANIFEST).exists():
-        if any(p for p in out.iterdir() if not p.name.startswith(".")):
-            raise ValueError(f"collect: out = {str(out)!r} is a non-empty directory without a dataset "
-                             "manifest; refusing to write into it")
-        return None
-    manifest = data.read_manifest(out)
     old = manifest.get("collect")
     if old is not None and "precision" not in old:  # recorded before precision was: float32 on jax backends
         old = dict(old, precision="float32" if old.get("backend") in JAX_BACKENDS else None)
     if old != record:
-        diff = sorted(k for k in set(old or {}) | set(record) if (old or {}).get(k) != record.get(k))
         raise ValueError(f"collect: {out / data.MANIFEST} holds a dataset made with a different config "
-                         f"(differs in {diff}); use another out; nothing was changed")
+                         f"(differs in {data.config_diff(old, record)}); use another out; nothing was changed")
     return manifest
 
 

@@ -98,6 +98,29 @@ def read_manifest(root: Path) -> dict:
     return manifest
 
 
+def existing_manifest(out: Path, what: str) -> dict | None:
+    """The manifest of the dataset directory ``out`` that a writer (``what``: collect, importer) is to
+    fill: None when ``out`` is absent or empty; refuses a file, or a non-empty directory without a
+    manifest (nothing of the user's is overwritten)."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{what}: out = {str(out)!r} is a file, not a directory; nothing was written")
+    if not out.exists():
+        return None
+    if not (out / MANIFEST).exists():
+        if any(p for p in out.iterdir() if not p.name.startswith(".")):
+            raise ValueError(f"{what}: out = {str(out)!r} is a non-empty directory without a dataset "
+                             "manifest; refusing to write into it")
+        return None
+    return read_manifest(out)
+
+
+def config_diff(old: dict | None, new: dict) -> list[str]:
+    """The keys whose values differ between two config records."""
+    old = old or {}
+    return sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+
+
 def read_shard(path: Path, expected_sha256: str | None = None, expected_len: int | None = None,
                state_dim: int | None = None, action_dim: int | None = None) -> dict[str, np.ndarray]:
     """Read and check one shard: checksum, fields, dtypes, shapes and length."""

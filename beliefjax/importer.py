@@ -449,19 +449,9 @@ def import_recordings(env, sources: Sequence[str | Path], out: str | Path, cfg: 
 
 
 def _check_out(out: Path, record: dict[str, Any]) -> dict | None:
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"importer: out = {str(out)!r} is a file, not a directory; nothing was written")
-    if not out.exists():
-        return None
-    if not (out / data.MANIFEST).exists():
-        if any(p for p in out.iterdir() if not p.name.startswith(".")):
-            raise ValueError(f"importer: out = {str(out)!r} is a non-empty directory without a dataset manifest; "
-                             "refusing to write into it")
-        return None
-    manifest = data.read_manifest(out)
-    if manifest.get("imported") != record or not manifest.get("complete"):
-        old = manifest.get("imported") or {}
-        diff = sorted(k for k in set(old) | set(record) if old.get(k) != record.get(k)) or ["complete"]
+    manifest = data.existing_manifest(out, "importer")
+    if manifest is not None and (manifest.get("imported") != record or not manifest.get("complete")):
+        diff = data.config_diff(manifest.get("imported"), record) or ["complete"]
         raise ValueError(f"importer: {out / data.MANIFEST} holds another dataset (differs in {diff}); use another "
                          "out; nothing was changed")
     return manifest
