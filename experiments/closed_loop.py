@@ -28,8 +28,9 @@ from beliefjax.closed_loop import ClosedLoopConfig, run
 from beliefjax.config import CONF_DIR as PACKAGE_CONF_DIR
 from beliefjax.config import compose, env_from_config, to_container
 from beliefjax.io import jsonable, write_json
-from beliefjax.pipeline import build_model
+from beliefjax.pipeline import build_model, config_digest
 from beliefjax.planner import from_dict
+from experiments.metrics import cached_trial
 from experiments.table2 import model_spec
 
 CONF_DIR = Path(__file__).resolve().parent / "conf"
@@ -130,19 +131,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     out = Path(c["out"])
     (out / "runs").mkdir(parents=True, exist_ok=True)
-    (out / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(c)))
     print(f"closed_loop: env {env.name}, {pcfg.algorithm}, {c['runs']} paired runs, execute {loop.execute}, "
           f"observation sd {loop.observation_sd}; device {jax.devices()[0].platform}; out {out}", flush=True)
     from tqdm.auto import tqdm
 
-    recs = []
-    for i in tqdm(range(c["runs"]), desc="runs", disable=not c["progress"]):
-        f = out / "runs" / f"run_{i}.json"
-        if f.is_file():
-            import json
+    # a run's record is kept under the digest of everything that made it (not runs, out, progress), so
+    # a re-run resumes the runs of the same config and refuses to mix in those of another
+    digest = config_digest({k: v for k, v in c.items() if k not in ("runs", "out", "progress")})
 
-            recs.append(json.loads(f.read_text()))
-            continue
+    def one(i: int) -> dict:
         key = jax.random.key(int(c["seed"]) + i)
         rec = dict(run=i)
         for mode, lc in (("closed", loop), ("open", blind)):
@@ -152,8 +149,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                                        reach_radius=float(c["reach_radius"])))
             finally:
                 getattr(system, "close", lambda: None)()
-        write_json(f, jsonable(rec))
-        recs.append(rec)
+        return jsonable(rec)
+
+    try:
+        recs = [cached_trial(out / "runs" / f"run_{i}.json", digest, lambda i=i: one(i))
+                for i in tqdm(range(c["runs"]), desc="runs", disable=not c["progress"])]
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    (out / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(c)))
     summ = summarize(recs)
     write_json(out / "summary.json", jsonable(summ))
     lines = ["| | open loop | closed loop |", "|---|---|---|"]

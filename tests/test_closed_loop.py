@@ -93,3 +93,21 @@ def test_closed_loop_config_errors():
         ClosedLoopConfig(observation_sd=0.0)
     with pytest.raises(ValueError, match="replan_time_limit"):
         ClosedLoopConfig(replan_time_limit=-1.0)
+
+
+def test_experiment_resumes_its_runs_and_refuses_another_config(tmp_path, capsys):
+    from experiments import closed_loop as experiment
+
+    args = ["planner=standard", "runs=2", "time_limit=1.0", "loop.replan_time_limit=0.2", "loop.max_steps=12",
+            "progress=false", f"out={tmp_path}"]
+    assert experiment.main(args) == 0
+    files = sorted((tmp_path / "runs").glob("run_*.json"))
+    assert len(files) == 2 and (tmp_path / "summary.json").is_file() and (tmp_path / "closed_loop.png").is_file()
+    stamps = [f.stat().st_mtime_ns for f in files]
+    summary = (tmp_path / "summary.json").read_text()
+    assert experiment.main(args) == 0  # the same config: both runs resumed, none re-run
+    assert [f.stat().st_mtime_ns for f in files] == stamps and (tmp_path / "summary.json").read_text() == summary
+    config = (tmp_path / "config.yaml").read_text()
+    assert experiment.main([*args, "seed=5"]) == 2  # another config in the same out: refused, nothing changed
+    assert "made with another config" in capsys.readouterr().err
+    assert [f.stat().st_mtime_ns for f in files] == stamps and (tmp_path / "config.yaml").read_text() == config
