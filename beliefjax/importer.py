@@ -303,8 +303,8 @@ def to_transitions(path: Path, rec: dict[str, Any], cfg: ImportConfig, n: int, m
         d = rec["D"]
         k = (d.shape[1] - m) // 2 if d.ndim == 2 else -1
         if d.ndim != 2 or k <= 0 or 2 * k + m != d.shape[1]:
-            raise RecordingError(f"{path}: matrix {cfg.mat_key!r} has shape {d.shape}; rows [x, u, x_next] of an "
-                               f"action of width {m} need an odd remainder-free width 2k + {m}")
+            raise RecordingError(f"{path}: matrix {cfg.mat_key!r} has shape {d.shape}; rows [x, u, x_next] with "
+                                 f"actions of width {m} have a width 2k + {m} (k: the recorded state's width)")
         rec = {"x": d[:, :k], "u": d[:, k:k + m], "x_next": d[:, k + m:]}
     if cfg.layout == "transitions":
         x, x_next = _pick(path, rec["x"], cfg, n), _pick(path, rec["x_next"], cfg, n)
@@ -343,6 +343,7 @@ def to_transitions(path: Path, rec: dict[str, Any], cfg: ImportConfig, n: int, m
                              "actions=from_state, action_columns and action_step")
     elif u.shape[1] != m:
         raise RecordingError(f"{path}: actions have {u.shape[1]} columns; the env's have {m}")
+    new = new[:len(x)]  # (a sequence of one sample has no transition)
     episode = np.cumsum(new) - 1
     starts = np.nonzero(new)[0]
     step = np.arange(len(x)) - starts[episode]

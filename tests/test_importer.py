@@ -175,6 +175,14 @@ def test_errors_name_the_file_and_the_record(point2d, tmp_path):
         import_recordings(point2d, [tmp_path / "rec.txt"], tmp_path / "o2")
     with pytest.raises(RecordingError, match=r"nothere.npz: no such file"):
         import_recordings(point2d, [tmp_path / "nothere.npz"], tmp_path / "o2")
+    np.savez(tmp_path / "one.npz", x=x[:1], u=u[:1])  # one sample: no transition
+    with pytest.raises(RecordingError, match=r"no valid transitions"):
+        import_recordings(point2d, [tmp_path / "one.npz"], tmp_path / "o2", ImportConfig(layout="sequence"))
+    from scipy.io import savemat
+
+    savemat(tmp_path / "odd.mat", {"D": np.zeros((3, 7))})
+    with pytest.raises(RecordingError, match=r"odd.mat: matrix 'D' has shape \(3, 7\)"):
+        import_recordings(point2d, [tmp_path / "odd.mat"], tmp_path / "o2")
     with pytest.raises(ValueError, match=r"layout = 'rows' must be one of"):
         ImportConfig(layout="rows")
     with pytest.raises(ValueError, match=r"needs action_columns"):
