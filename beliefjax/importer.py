@@ -200,12 +200,11 @@ def _read_csv(path: Path, layout: str) -> dict[str, Any]:
     except ValueError as e:
         raise RecordingError(f"{path}: a field is not a number ({e})") from None
     rec = {"x": table[:, group("x")], "u": table[:, group("u")]}
-    flags = ("x_next", "failed") if layout == "transitions" else ("done",)
     if layout == "transitions":
         rec["x_next"] = table[:, group("x_next")]
-    for name in flags[1:] if layout == "transitions" else flags:
-        if name in header:
-            rec[name] = table[:, header.index(name)]
+    flag = "failed" if layout == "transitions" else "done"
+    if flag in header:
+        rec[flag] = table[:, header.index(flag)]
     if "episode" in header:
         rec["episode"] = table[:, header.index("episode")]
     for k in ("x", "u") + (("x_next",) if layout == "transitions" else ()):
