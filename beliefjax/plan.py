@@ -4,6 +4,11 @@
     python -m beliefjax.plan planner=standard transition=runs/models/gp/model.msgpack \\
         validity=runs/models/classifier/model.msgpack out=runs/plan.json
     python -m beliefjax.plan env=point2d_authors planner.delta=0.95 planner.time_limit=30 rollouts=100
+    python -m beliefjax.plan env=acrobot                                       # the acrobot's planning preset
+
+A system's planning settings (dominance radius, selection, candidates, particles, ...) come with it:
+``conf/planning/<env>.yaml`` and ``conf/planning/by_algorithm/<env>_<planner>.yaml``, the presets its
+table reads too; an explicit ``planner.<field>=`` override wins over them.
 
 ``transition`` / ``validity``: model checkpoints (``python -m beliefjax.train``), or ``analytic`` for the
 env's own dynamics and per-step success. Prints the plan's statistics, its predicted validity and
@@ -34,7 +39,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         env = env_from_config(cfg.env)
         params = env.default_params()
         spec = ModelSpec(transition=str(c["transition"]), validity=str(c["validity"]),
-                         neighbor_mode=c.get("neighbor_mode"))
+                         neighbor_mode=c.get("neighbor_mode"), num_moment_samples=int(c["num_moment_samples"]))
         model, _ = build_model(spec, env, params)
     except ValueError as e:  # bad overrides, checkpoints, or a model of other widths than the env
         print(f"error: {e}", file=sys.stderr)
