@@ -6,8 +6,10 @@
 
 Run from the repository root (``experiments`` is a package there). Configs:
 ``experiments/conf/table1.yaml`` (groups ``models`` and ``experiment``) on top of the package's ``env``
-and ``planner`` groups; ``experiment.planner`` holds the acrobot settings shared by both planners
-(delta 0.8, kappa 0.7, the env's goal radius, sampled candidates). For every algorithm and trial i
+and ``planner`` groups. The acrobot's planning settings are its preset, the one ``python -m beliefjax.plan
+env=acrobot`` reads (``beliefjax/conf/planning/<env>.yaml`` composed at ``experiment``: ``planner``, ``env``,
+``num_moment_samples``; ``by_algorithm/<env>_<algorithm>.yaml`` at ``experiment.by_algorithm.<algorithm>``);
+the experiment's own (delta 0.8, kappa 0.7, the stopping rule) go on top. For every algorithm and trial i
 the planner runs with seed ``experiment.seed + i`` from the hanging start belief until its first
 solution or ``experiment.time_limit``; a solved plan is rolled out ``experiment.rollouts`` times in the
 true noisy acrobot (``beliefjax.pipeline.plan_and_rollout``; reached: the env's angle-aware goal test
@@ -87,13 +89,23 @@ def model_spec(mcfg: dict[str, Any]) -> ModelSpec:
 
 
 def planner_config(node: dict[str, Any], algorithm: str, exp: dict[str, Any]) -> PlannerConfig:
-    """The algorithm's planner preset with the experiment's shared acrobot settings and time limit."""
-    d = {**dict(node), **dict(exp.get("planner") or {}), **dict((exp.get("planner_by_algorithm") or {})
-                                                                 .get(algorithm) or {})}
+    """The algorithm's planner preset with the system's planning preset and the experiment's settings
+    (``experiment.planner``), the algorithm's (``experiment.by_algorithm.<algorithm>.planner``) on top,
+    and the time limit."""
+    d = {**dict(node), **dict(exp.get("planner") or {}), **dict(_by_algorithm(exp, algorithm).get("planner") or {})}
     d["time_limit"] = float(exp["time_limit"])
     if d.get("algorithm") != algorithm:
         raise ValueError(f"table1: planners.{algorithm}.algorithm = {d.get('algorithm')!r}, expected {algorithm!r}")
     return from_dict(d)
+
+
+BY_ALGORITHM_KEYS = ("planner", "env", "num_moment_samples")
+
+
+def _by_algorithm(exp: dict[str, Any], algorithm: str) -> dict[str, Any]:
+    """``experiment.by_algorithm.<algorithm>``: the planning preset's per-algorithm part
+    (``beliefjax/conf/planning/by_algorithm/<env>_<algorithm>.yaml``) and its overrides."""
+    return dict((exp.get("by_algorithm") or {}).get(algorithm) or {})
 
 
 def reach_radius(exp: dict[str, Any], params) -> float:
@@ -223,32 +235,46 @@ def load_config(argv: Sequence[str]) -> tuple[dict[str, Any], Any, dict[str, Pla
         raise ValueError(f"table1: unknown algorithm(s) {unknown} in experiment.algorithms; known: {list(ALGORITHMS)}")
     if not (isinstance(exp["trials"], int) and exp["trials"] >= 1):
         raise ValueError(f"table1: experiment.trials = {exp['trials']!r} must be an integer >= 1")
-    env = env_from_config(cfg.env)
+    env = env_from_config(system_env_node(c))
     if not env.name.startswith("acrobot"):
         raise ValueError(f"table1: env {env.name!r} is not an acrobot")
+    extra = [a for a in (exp.get("by_algorithm") or {}) if a not in ALGORITHMS]
+    if extra:
+        raise ValueError(f"table1: unknown algorithm(s) {extra} in experiment.by_algorithm; known: {list(ALGORITHMS)}")
+    for a in ALGORITHMS:
+        bad = [k for k in _by_algorithm(exp, a) if k not in BY_ALGORITHM_KEYS]
+        if bad:
+            raise ValueError(f"table1: experiment.by_algorithm.{a} has unknown key(s) {bad}; "
+                             f"known: {list(BY_ALGORITHM_KEYS)}")
     planners = {a: planner_config(c["planners"][a], a, exp) for a in algorithms}
-    for group in ("env_by_algorithm", "models_by_algorithm"):
-        extra = [a for a in (exp.get(group) or {}) if a not in ALGORITHMS]
-        if extra:
-            raise ValueError(f"table1: unknown algorithm(s) {extra} in experiment.{group}; known: {list(ALGORITHMS)}")
     for a in algorithms:
         env_from_config(algorithm_env_node(c, a))  # a bad override fails here, before any trial
         model_spec(algorithm_models_node(c, a))
     return c, env, planners
 
 
+def system_env_node(c: dict[str, Any]) -> dict[str, Any]:
+    """The system: ``env`` with the planning preset's ``experiment.env`` on top (e.g. sampled control
+    durations for a preset of constants only). SST plans on it; the table's tip heights use it."""
+    return {**c["env"], **dict(c["experiment"].get("env") or {})}
+
+
 def algorithm_env_node(c: dict[str, Any], algorithm: str) -> dict[str, Any]:
-    """The env node an algorithm plans in: ``env`` with ``experiment.env_by_algorithm.<algorithm>`` on top
-    (the same system; what may differ is the env's side of the search, e.g. its candidate sampler)."""
-    over = (c["experiment"].get("env_by_algorithm") or {}).get(algorithm) or {}
-    return {**c["env"], **dict(over)}
+    """The env node an algorithm plans in: the system (``system_env_node``) with
+    ``experiment.by_algorithm.<algorithm>.env`` on top (the same system; what may differ is the env's side
+    of the search, e.g. its candidate sampler)."""
+    return {**system_env_node(c), **dict(_by_algorithm(c["experiment"], algorithm).get("env") or {})}
 
 
-def algorithm_models_node(c: dict[str, Any], algorithm: str) -> dict[str, Any]:
-    """The models node an algorithm plans with: ``models`` with ``experiment.models_by_algorithm.<algorithm>``
-    on top (e.g. the analytic model's ``num_moment_samples``: one draw is exact for noiseless torques)."""
-    over = (c["experiment"].get("models_by_algorithm") or {}).get(algorithm) or {}
-    return {**c["models"], **dict(over)}
+def algorithm_models_node(c: dict[str, Any], algorithm: str | None) -> dict[str, Any]:
+    """The models node an algorithm plans with: ``models`` with the preset's ``num_moment_samples``
+    (``experiment.num_moment_samples``, then ``experiment.by_algorithm.<algorithm>.num_moment_samples``) on
+    top: the analytic model's draws behind its predictive mean (one is exact for noiseless torques)."""
+    node = dict(c["models"])
+    for src in (c["experiment"], _by_algorithm(c["experiment"], algorithm)):
+        if src.get("num_moment_samples") is not None:
+            node["num_moment_samples"] = int(src["num_moment_samples"])
+    return node
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -258,7 +284,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         exp = c["experiment"]
         algorithms = list(exp["algorithms"])
         params = env.default_params()
-        spec = model_spec(c["models"])
+        base_models = algorithm_models_node(c, None)
+        spec = model_spec(base_models)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -268,15 +295,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     built: dict[str, tuple[Any, dict[str, Any]]] = {}
 
     def model_for(a: str, env_a, params_a):
-        """The algorithm's model: ``models`` with ``experiment.models_by_algorithm.<a>`` on top, on the
-        algorithm's env (the analytic models are the env's own: its overrides apply to them), built once."""
+        """The algorithm's model (``algorithm_models_node``), on the algorithm's env (the analytic models
+        are the env's own: its overrides apply to them), built once."""
         node = algorithm_models_node(c, a)
         d = config_digest(dict(models=node, env=algorithm_env_node(c, a)))
         if d not in built:
             built[d] = build_model(model_spec(node), env_a, params_a, progress=bool(exp.get("progress", True)))
         return node, built[d][0]
 
-    base = config_digest(dict(models=c["models"], env=c["env"]))
+    base = config_digest(dict(models=base_models, env=system_env_node(c)))
     built[base] = build_model(spec, env, params, progress=bool(exp.get("progress", True)))
     model_info = built[base][1]
     write_json(out / "model_info.json", jsonable(dict(kind=c["models"]["kind"], **model_info)))
@@ -286,7 +313,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def setup(a: str):
         env_node = algorithm_env_node(c, a)
-        env_a = env if env_node == c["env"] else env_from_config(env_node)
+        env_a = env if env_node == system_env_node(c) else env_from_config(env_node)
         params_a = params if env_a is env else env_a.default_params()
         models_node, model = model_for(a, env_a, params_a)
         key = config_digest(dict(planner=planners[a].__dict__ | {"seed": None}, env=env_node, model=models_node,
@@ -303,7 +330,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     notes: list[str] = []
     columns = list(algorithms)
     if exp.get("sst"):
-        sst_recs, why = sst_records(c["env"], exp, out)
+        sst_recs, why = sst_records(system_env_node(c), exp, out)
         if sst_recs is None:
             notes.append(f"SST: not run ({why}).")
         else:

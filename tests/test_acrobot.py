@@ -208,8 +208,10 @@ def test_bad_config_errors():
 
 
 def test_yaml_is_the_default_config_and_collect_runs(tmp_path):
-    env = env_from_config(compose("collect", ["env=acrobot"]).env)
-    assert env.config == AcrobotConfig()
+    # env=acrobot_book is the dataclass defaults (the book acrobot); env=acrobot is Table 1's system
+    # (tests/test_table1_presets.py).
+    env = env_from_config(compose("collect", ["env=acrobot_book"]).env)
+    assert env.config == AcrobotConfig() and env.name == "acrobot"
     space = env.action_space(env.default_params())
     assert not space.discrete and space.dim == 1
     cfg = CollectConfig(transitions=3000, episodes_per_shard=256, episode_length=20, max_hold=5)

@@ -70,8 +70,9 @@ def test_table1_bad_config(table1, tmp_path):
     assert table1.main(["models=nonsense"]) == 2
     assert table1.main(["experiment.algorithms=[mean_only]", f"out={tmp_path}"]) == 2
     assert table1.main(["models=acrobot_bnn", "models.transition=/nonexistent.msgpack", f"out={tmp_path}"]) == 2
-    assert table1.main(["+experiment.env_by_algorithm.fastest.tau_max=1.0", f"out={tmp_path}"]) == 2
-    assert table1.main(["experiment.env_by_algorithm.robust.noiseless_candidate_fraction=2.0", f"out={tmp_path}"]) == 2
+    assert table1.main(["+experiment.by_algorithm.fastest.env.tau_max=1.0", f"out={tmp_path}"]) == 2
+    assert table1.main(["+experiment.by_algorithm.robust.models.kind=gp", f"out={tmp_path}"]) == 2
+    assert table1.main(["experiment.by_algorithm.robust.env.noiseless_candidate_fraction=2.0", f"out={tmp_path}"]) == 2
 
 
 def test_table1_sst_column(tmp_path, table1):

@@ -1,11 +1,14 @@
 # OMPL's SST on the acrobot (beliefjax.peers.sst): noiseless planning with the env's own dynamics,
 # validity and goal; every solved plan rolled out in the noisy env. Needs the peers extra.
-#   python -m experiments.acrobot.sst_peer                                  # book acrobot, 25 seeds, 60 s
-#   python -m experiments.acrobot.sst_peer trials=25 time_limit=10 out=runs/sst_peer/book_10s
+#   python -m experiments.acrobot.sst_peer                                  # Table 1's acrobot, 25 seeds, 60 s
+#   python -m experiments.acrobot.sst_peer env=acrobot_book trials=25 time_limit=10 out=runs/sst_peer/book_10s
 #   python -m experiments.acrobot.sst_peer env=acrobot_sparse_rrt
 defaults:
-  - env: acrobot               # beliefjax/conf/env
+  - env: acrobot               # beliefjax/conf/env (Table 1's system; acrobot_book: the book acrobot)
   - _self_
+
+env:
+  max_action_steps: 1          # SST samples its own control durations (sst.*_control_steps) of one-step actions
 
 sst:                           # beliefjax.peers.sst.SSTConfig (these are its defaults)
   goal_bias: 0.05

@@ -1,7 +1,13 @@
-# The noisy passive-active acrobot of Sec. 6.1.1 / Table 1: every field of
-# beliefjax.envs.acrobot.AcrobotConfig at its default (docs/acrobot.md explains the values).
+# The acrobot of Table 1 (docs/acrobot.md, "Table 1"): the sparse_rrt / PRACSYS constants
+# (acrobot_sparse_rrt.yaml; the book acrobot's +-1 N m swing-up found no solution within 60 s here),
+# sampled control durations and the goal Table 1 plans to. The book acrobot (the dataclass defaults,
+# beliefjax.make("acrobot")) is env=acrobot_book. The registry name stays "acrobot", so checkpoints
+# trained on this system stay valid.
+#   python -m beliefjax.plan env=acrobot                 # with its planning preset, conf/planning/acrobot.yaml
 #   python -m beliefjax.collect env=acrobot transitions=20000 seed=0 out=/tmp/acro
 defaults:
-  - /schema/env/acrobot@_here_
+  - acrobot_sparse_rrt
   - _self_
 name: acrobot
+max_action_steps: 5         # an action is (torque, duration of 1..5 env steps of 0.2 s)
+goal_radius: 2.0            # 0.5 and 1.0 found no plan within 45-60 s

@@ -1,8 +1,8 @@
 # The acrobot with the constants of the sparse_rrt / PRACSYS code (beliefjax.envs.acrobot.SPARSE_RRT;
-# docs/acrobot.md, "Second preset"): acrobot.yaml with what differs.
+# docs/acrobot.md, "Second preset"): the book acrobot (acrobot_book.yaml) with what differs.
 #   python -m beliefjax.collect env=acrobot_sparse_rrt transitions=20000 seed=0 out=/tmp/acro_srrt
 defaults:
-  - acrobot
+  - acrobot_book
   - _self_
 name: acrobot_sparse_rrt
 i1: 0.2                     # link moments of inertia about their centres of mass, kg m^2

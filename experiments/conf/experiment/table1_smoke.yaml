@@ -8,6 +8,7 @@ time_marks: [2, 5]
 rollouts: 8
 sst: false
 progress: false
-planner_by_algorithm:
+by_algorithm:
   robust:
-    particles: 32
+    planner:
+      particles: 32
