@@ -2,6 +2,14 @@
 
     python -m beliefjax.demo                      # point2d: collect, train, plan, roll out, table, figure
     python -m beliefjax.demo env=point2d_authors robust_time_limit=30 out=runs/demo_authors
+    python -m beliefjax.demo env=acrobot          # Table 1's acrobot, the true model: swing-up plans, Fig. 3
+    python -m beliefjax.demo env=hand             # the hand: data, BNN + classifier, plans, native rollouts
+
+On the acrobot and the hand the planners run with the system's planning preset (``conf/planning``,
+as ``python -m beliefjax.plan env=...`` and the tables), and the demo's own per-system sizes come
+from ``conf/demoing/<env>.yaml``. The hand's demo plans on the models of ``conf/planning/hand.yaml``
+(the 2.4 M-transition BNN and classifier) when they are there and ``models=auto``, else it collects
+``transitions`` native transitions and fits a BNN and a classifier on them in ``out`` first.
 
 1. collects a point2d dataset (500,000 random-action transitions, seconds; ``beliefjax.collect``);
 2. fits the local GP transition model and the failure classifier on it (``beliefjax.models``);
@@ -23,6 +31,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from beliefjax.io import jsonable
 from beliefjax.pipeline import PlanRollout
@@ -51,6 +61,11 @@ class DemoConfig:
     classifier: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(
         hidden=(256, 256, 256), train=dict(max_epochs=60, patience=6)))
     progress: bool = True
+    # acrobot and hand: the planners' own presets (conf/planning); these are the demo's choices on top
+    models: str = "auto"             # hand: "auto" (the preset's checkpoints if present, else fit here) or "fit"
+    bnn: dict[str, Any] = dataclasses.field(default_factory=dict)  # hand, when fitting: BNNConfig fields
+    delta_kappa: tuple[float, float] | None = None  # acrobot and hand: (delta, kappa); None: the preset's
+    env_args: tuple[str, ...] = ()   # acrobot and hand: the command line's env.<field>=value overrides
 
     def __post_init__(self):
         if not isinstance(self.transitions, int) or self.transitions < 1000:
@@ -68,6 +83,159 @@ class DemoConfig:
 # --------------------------------------------------------------------------------------------------
 def run(cfg: DemoConfig) -> dict[str, Any]:
     """The whole demo; returns the runs (``beliefjax.pipeline.PlanRollout``), the summary and the figure's path."""
+    if cfg.env == "hand":
+        return run_hand(cfg)
+    if cfg.env.startswith("acrobot"):
+        return run_acrobot(cfg)
+    return run_point2d(cfg)
+
+
+def preset_planner(cfg: DemoConfig, algorithm: str, time_limit: float) -> tuple[Any, dict[str, Any]]:
+    """(PlannerConfig, the resolved ``plan`` config) of ``algorithm`` on the demo's env with its planning
+    preset, the demo's time limit and seed (and ``delta_kappa`` when set)."""
+    from beliefjax.config import compose, to_container
+    from beliefjax.planner import from_dict
+
+    over = [f"env={cfg.env}", f"planner={algorithm}", f"planner.time_limit={time_limit}", f"planner.seed={cfg.seed}"]
+    if cfg.delta_kappa is not None:
+        over += [f"planner.delta={cfg.delta_kappa[0]}", f"planner.kappa={cfg.delta_kappa[1]}"]
+    over += list(cfg.env_args)
+    c = to_container(compose("plan", over))
+    return from_dict(c["planner"]), c
+
+
+def _plan_all(cfg: DemoConfig, model, env, params, step: str) -> tuple[list[PlanRollout], dict[str, Any]]:
+    from beliefjax.pipeline import plan_and_rollout
+
+    runs, c = [], {}
+    for algo in cfg.algorithms:
+        limit = cfg.robust_time_limit if algo != "standard" else cfg.standard_time_limit
+        pcfg, c = preset_planner(cfg, algo, limit)
+        print(f"{step} planning with {ALGORITHM_NAMES[algo]} (time limit {limit:g} s, {pcfg.particles} particles) "
+              f"and rolling out {cfg.rollouts} times", flush=True)
+        runs.append(plan_and_rollout(model, env, pcfg, params=params, rollouts=cfg.rollouts,
+                                     reach_radius=float(c["reach_radius"]), progress=cfg.progress))
+    return runs, c
+
+
+def _summary(cfg: DemoConfig, runs, timings: dict[str, float], out: Path, fig_path: Path, **extra) -> dict[str, Any]:
+    table = format_table(runs)
+    print(table, flush=True)
+    summary = jsonable(dict(config=dataclasses.asdict(cfg), timings=timings, **extra,
+                            results=[dict(algorithm=r.algorithm, **r.plan.stats(),
+                                          rollout=r.rollout.stats() if r.rollout else None) for r in runs]))
+    (out / "results.json").write_text(json.dumps(summary, indent=2))
+    print(f"wrote {fig_path} and {out / 'results.json'} ({timings['total_s']:.0f} s in all)")
+    return dict(runs=runs, summary=summary, figure=str(fig_path))
+
+
+def run_acrobot(cfg: DemoConfig) -> dict[str, Any]:
+    """The acrobot of Table 1 with its true (analytic) model: STANDARD and ROBUST swing-up plans with the
+    acrobot's planning preset, rolled out in the true noisy acrobot; Fig. 3 of the runs."""
+    from beliefjax.config import env_from_config
+    from beliefjax.pipeline import ModelSpec, build_model
+    from beliefjax.viz import figure3
+
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    runs, records = [], {}
+    for i, algo in enumerate(cfg.algorithms):
+        _, c = preset_planner(cfg, algo, 1.0)
+        env = env_from_config(c["env"])  # the preset may set env fields per algorithm (candidate torques)
+        params = env.default_params()
+        model, _ = build_model(ModelSpec(num_moment_samples=int(c["num_moment_samples"])), env, params)
+        one, _ = _plan_all(dataclasses.replace(cfg, algorithms=(algo,)), model, env, params, f"[{i + 1}/{len(cfg.algorithms)}]")
+        runs += one
+        r = one[0]
+        rec = dict(trial=0, solved=bool(r.plan.solved), path=dict(means=r.plan.means.tolist()))
+        if r.rollout is not None:
+            rec.update(reached_rate=r.rollout.reached_rate, valid_rate=r.rollout.valid_rate,
+                       rollouts=dict(states=r.rollout.states, valid=r.rollout.valid, failed_step=r.rollout.failed_step))
+        records[algo] = [rec]
+    fig_path = out / "demo.png"
+    figure3(records, env, params, fig_path, title=f"{cfg.env}: the true model, plans and their rollouts")
+    return _summary(cfg, runs, dict(plan_s=time.monotonic() - t0, total_s=time.monotonic() - t0), out, fig_path)
+
+
+def run_hand(cfg: DemoConfig) -> dict[str, Any]:
+    """The hand: the BNN + classifier of its planning preset (or ones fitted here on ``transitions``
+    native transitions), STANDARD and ROBUST plans to the env's goal inside the data's workspace, each
+    rolled out in native MuJoCo from fresh grasps; a figure of the plans, rollouts and trees."""
+    from beliefjax import data as bdata
+    from beliefjax.collect import CollectConfig, collect
+    from beliefjax.config import build, compose, env_from_config, to_container
+    from beliefjax.pipeline import ModelSpec, build_model, config_digest
+    from beliefjax.plan import fit_workspace
+    from beliefjax.train import train_model
+    from beliefjax.viz import figure5_hand
+
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    _, c = preset_planner(cfg, cfg.algorithms[0], 1.0)
+    env = env_from_config(c["env"])
+    params = env.default_params()
+    transition, validity, ws = c["transition"], c["validity"], dict(c["workspace"])
+    have = all(Path(p).is_file() for p in (transition, validity)) and (Path(ws["data"]) / "manifest.json").is_file()
+    if cfg.models not in ("auto", "fit"):
+        raise ValueError(f"demo: models = {cfg.models!r} must be 'auto' or 'fit'")
+    if cfg.models == "auto" and have:
+        print(f"[1/3] the hand's models: {transition}, {validity}; workspace of {ws['data']}", flush=True)
+    else:
+        tag = config_digest(dict(env=c["env"], transitions=cfg.transitions, seed=cfg.seed, bnn=cfg.bnn))[:8]
+        data_dir = out / f"data_hand_{cfg.transitions}_{cfg.seed}_{tag}"  # models: <data_dir>/bnn, /classifier
+        ccfg = to_container(compose("collect", ["env=hand", f"transitions={cfg.transitions}", f"seed={cfg.seed}",
+                                                f"out={data_dir}"]))  # the hand's data preset (conf/collecting)
+        ccfg = build(CollectConfig, {k: v for k, v in ccfg.items() if k in CollectConfig.__dataclass_fields__},
+                     what="collect")
+        print(f"[1/3] collecting {cfg.transitions} native transitions of the hand into {data_dir}, then fitting "
+              f"the BNN and the classifier", flush=True)
+        collect(env, data_dir, ccfg, progress=cfg.progress)
+        for kind, node in (("bnn", cfg.bnn), ("classifier", {})):
+            mc = to_container(compose("train", [f"model={kind}", f"data={data_dir}", "out=unused"]))["model"]
+            mc.pop("type", None)
+            mc = {**mc, **node}
+            if not (data_dir / kind / "model.msgpack").is_file():  # a re-run keeps them
+                train_model(kind, data_dir, data_dir / kind, mc, seed=cfg.seed, progress=cfg.progress, plot=False)
+        transition, validity = str(data_dir / "bnn" / "model.msgpack"), str(data_dir / "classifier" / "model.msgpack")
+        ws["data"] = str(data_dir)
+    t1 = time.monotonic()
+    params = fit_workspace(env, params, dict(ws))
+    model, _ = build_model(ModelSpec(transition=transition, validity=validity), env, params)
+    runs, c = _plan_all(cfg, model, env, params, "[2/3]")
+    t2 = time.monotonic()
+    print("[3/3] results", flush=True)
+    center = np.asarray(params.goal.center, float)
+    records = {}
+    for r in runs:
+        rec = dict(goal=0, run=0, solved=bool(r.plan.solved), path=dict(means=r.plan.means.tolist()),
+                   tree=np.asarray(r.plan.tree_means)[:, :2].tolist(),
+                   closest_approach_mm=float(np.min(np.linalg.norm(np.asarray(r.plan.tree_means)[:, :2] - center,
+                                                                   axis=-1))))
+        if r.rollout is not None:
+            ro = r.rollout
+            rec.update(reached_rate=ro.reached_rate, valid_rate=ro.valid_rate,
+                       rollouts=dict(states=ro.states[:, :, :2].tolist(), valid=ro.valid.tolist(),
+                                     reached=ro.reached.tolist(), failed_step=ro.failed_step.tolist()))
+        records[r.algorithm] = [rec]
+    exp = dict(goals=[dict(center=center.tolist(), obstacles="env")], obstacle_sets=dict(env=_circles(env, params)),
+               obstacle_inflation=1.0, goal_radius=float(c["planner"]["goal_radius"]), reach_radius=float(c["reach_radius"]))
+    fig_path = out / "demo.png"
+    figure5_hand(records, exp, params.workspace, fig_path, title=f"hand: plans to ({center[0]:g}, {center[1]:g}) mm, "
+                 f"{cfg.rollouts} native rollouts each")
+    return _summary(cfg, runs, dict(models_s=t1 - t0, plan_s=t2 - t1, total_s=time.monotonic() - t0), out, fig_path,
+                    models=dict(transition=transition, validity=validity, workspace_data=ws["data"]))
+
+
+def _circles(env, params) -> list[list[float]]:
+    from beliefjax.envs.hand.env import obstacle_circles
+
+    return np.asarray(obstacle_circles(params), float).reshape(-1, 3).tolist()
+
+
+def run_point2d(cfg: DemoConfig) -> dict[str, Any]:
+    """point2d: collect, fit the local GP and the classifier, plan, roll out, table and figure."""
     import beliefjax
     from beliefjax import data as bdata
     from beliefjax.collect import CollectConfig, collect
@@ -149,12 +317,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         c = to_container(compose("demo", argv))
         env_node = dict(c.pop("env"))
         c["env"], c["env_overrides"] = env_node.pop("name"), env_node
+        c["env_args"] = [a for a in argv if a.startswith("env.")]
         cfg = build(DemoConfig, c, what="demo")
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     print(OmegaConf.to_yaml(OmegaConf.create(dataclasses.asdict(cfg))).strip(), flush=True)
-    run(cfg)
+    try:
+        run(cfg)
+    except ValueError as e:  # a goal outside the workspace, a missing dataset, a refused config
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     return 0
 
 

@@ -103,7 +103,10 @@ class Env(abc.ABC):
     system that lacks it: ``success_probability`` (an analytic per-step success probability, for
     planning with the true model; ``has_success_probability`` tells), ``in_workspace`` (a reachable
     region of the goal coordinates; default: everywhere), ``collect_shard`` (a data-collection
-    backend other than the generic ``"jax"`` one; named by ``collect_backends``).
+    backend other than the generic ``"jax"`` one; named by ``collect_backends``), ``execute`` (the
+    true system's executions of a plan by another path than the vmapped ``step``, e.g. native MuJoCo;
+    default: none, rollouts step the env) and ``fit_workspace`` (a reachable region learned from a
+    dataset's states; default: refused).
     """
 
     name: str
@@ -211,6 +214,18 @@ class Env(abc.ABC):
         keys = jax.random.split(key, num_particles)
         s = jax.vmap(lambda k: self.init_state(params, key=k))(keys)
         return Belief(jax.vmap(lambda si: self.observe(params, si))(s))
+
+    # -- execution and data-fitted regions ---------------------------------------------------
+    def execute(self, params: Params, actions: np.ndarray, num: int, seed: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """``num`` executions of a plan ``actions`` (T, m) in the true system by the env's own path:
+        ``(states (num, T + 1, n), alive (num, T + 1))``, a failed execution's state held at its
+        failure; deterministic given ``seed``. None (the default): ``beliefjax.rollout`` steps the env."""
+        return None
+
+    def fit_workspace(self, params: Params, x: np.ndarray, **options: Any) -> Params:
+        """``params`` with a workspace fitted to held states ``x`` (N, n) of a dataset (the planner's
+        particles must stay in it, goals outside it are refused)."""
+        raise ValueError(f"env {self.name!r} has no workspace to fit from data")
 
     # -- collection --------------------------------------------------------------------------
     def collect_backends(self) -> tuple[str, ...]:

@@ -23,7 +23,22 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from beliefjax.io import jsonable
+
+
+def fit_workspace(env, params, ws: dict):
+    """``params`` with the workspace of the held (not failed) states of the dataset ``ws["data"]``,
+    the other fields of ``ws`` passed to ``env.fit_workspace``."""
+    from beliefjax import data
+
+    path = ws.pop("data", None)
+    if not path or not (Path(path) / "manifest.json").is_file():
+        raise ValueError(f"workspace.data = {path!r} is not a dataset (python -m beliefjax.collect env={env.name} "
+                         f"out=...); the planner's workspace is fitted to its held states (workspace=null: none)")
+    batch = data.load(path, env=env.name)
+    return env.fit_workspace(params, np.asarray(batch.x)[~np.asarray(batch.failed)], **ws)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -38,6 +53,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         pcfg = from_dict(c["planner"])
         env = env_from_config(cfg.env)
         params = env.default_params()
+        if c.get("workspace"):  # a reachable region fitted to a dataset's held states (the hand)
+            params = fit_workspace(env, params, dict(c["workspace"]))
         spec = ModelSpec(transition=str(c["transition"]), validity=str(c["validity"]),
                          neighbor_mode=c.get("neighbor_mode"), num_moment_samples=int(c["num_moment_samples"]))
         model, _ = build_model(spec, env, params)

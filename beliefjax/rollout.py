@@ -105,8 +105,14 @@ def rollout(env: Env, actions: np.ndarray | jax.Array, *, key: jax.Array, num_ro
     padded = np.zeros((horizon, m), np.float32)
     padded[:t] = actions
     mask = np.arange(horizon) < t
-    xs, alive = _rollout_jit(env, params, jnp.asarray(padded), jnp.asarray(mask), key, num_rollouts)
-    xs, alive = np.asarray(xs)[:, : t + 1], np.asarray(alive)[:, : t + 1]
+    executed = None
+    if type(env).execute is not Env.execute:  # the env's own true system (the hand: native MuJoCo)
+        executed = env.execute(params, actions, num_rollouts, int(jax.random.randint(key, (), 0, 2**31 - 1)))
+    if executed is not None:
+        xs, alive = (np.asarray(a) for a in executed)
+    else:
+        xs, alive = _rollout_jit(env, params, jnp.asarray(padded), jnp.asarray(mask), key, num_rollouts)
+        xs, alive = np.asarray(xs)[:, : t + 1], np.asarray(alive)[:, : t + 1]
     reach = Goal(jnp.asarray(goal.center, jnp.float32), jnp.asarray(reach_radius, jnp.float32))
     in_goal = np.asarray(_in_goal(env, params, jnp.asarray(xs[:, -1]), reach))  # the env's goal metric
     valid = alive[:, -1]

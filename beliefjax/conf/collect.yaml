@@ -1,7 +1,10 @@
 # python -m beliefjax.collect env=point2d transitions=500000 seed=0 out=data/point2d
+# A system's data settings come with it: collecting/<env>.yaml sets what its documented dataset (the
+# one its models and table are trained on) uses; an override on the command line wins.
 defaults:
   - env: point2d
   - _self_
+  - optional collecting@_global_: ${env}   # after _self_: the system's values win over the defaults below
 transitions: 500000
 seed: 0
 out: ???

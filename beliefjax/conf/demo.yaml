@@ -1,7 +1,10 @@
 # python -m beliefjax.demo [field=value ...]: collect, train, plan, roll out, table and figure (point2d).
+# On the acrobot and the hand the planners run with the system's planning preset (conf/planning) and
+# demoing/<env>.yaml sets the demo's sizes; the point2d fields below (particles ... classifier) are point2d's.
 defaults:
-  - env: point2d          # the env group of beliefjax/conf (env=point2d_authors, env.goal_radius=...)
+  - env: point2d          # the env group of beliefjax/conf (env=point2d_authors, env.goal_radius=..., env=hand)
   - _self_
+  - optional demoing@_global_: ${env}
 transitions: 500000         # as in the paper; collected in seconds. With delta = 0.99 the classifier must tell
                             # 0.9975 from 0.97 near the start: 200,000 were measured too few for that.
 seed: 0
@@ -27,3 +30,6 @@ classifier:                 # beliefjax.models.ClassifierConfig fields. delta = 
     max_epochs: 60
     patience: 6
 progress: true
+models: auto                # hand: the planning preset's checkpoints if present, else fitted here ("fit": always)
+bnn: {}                     # hand, when fitting: BNNConfig fields on top of conf/model/bnn.yaml
+delta_kappa: null           # acrobot and hand: [delta, kappa] for both planners; null: the planning preset's

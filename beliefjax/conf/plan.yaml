@@ -6,14 +6,15 @@
 defaults:
   - env: point2d
   - planner: robust
+  - _self_                  # first: the system's presets win over the defaults below
   - optional planning@_global_: ${env}
   - optional planning/by_algorithm@_global_: ${env}_${planner}
-  - _self_
 transition: analytic        # a transition-model checkpoint (python -m beliefjax.train), or analytic
 validity: analytic          # a classifier checkpoint, or analytic (the env's true per-step success)
 neighbor_mode: mean         # for a local GP: neighbours at the belief mean (the authors' shortcut) or per particle
 num_moment_samples: 256     # the analytic transition model's draws behind its predictive mean
 rollouts: 100
+workspace: null            # {data: <dataset>, ...}: the env's workspace fitted to the dataset's held states
 reach_radius: 0.1
 out: null                   # a JSON file for the statistics, path and config
 progress: true

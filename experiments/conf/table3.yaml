@@ -10,6 +10,8 @@ defaults:
   - planner@planners.standard: standard      # beliefjax/conf/planner, one node per algorithm
   - planner@planners.mean_only: mean_only
   - planner@planners.robust: robust
+  - planning@experiment: hand                # beliefjax/conf/planning: the hand's planner settings, radii,
+                                             # rollouts and workspace, shared with python -m beliefjax.plan env=hand
   - experiment: table3                       # experiments/conf/experiment
   - _self_
 

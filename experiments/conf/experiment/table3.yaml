@@ -17,19 +17,12 @@ algorithms: [standard, mean_only, robust]
 time_limit: 60.0             # seconds per plan (compilation excluded)
 time_marks: [10, 30, 60]     # the solved rate is also reported at each
 stop_at_first_solution: false
-goal_radius: 7.0             # mm, planning (every planner)
-reach_radius: 10.0           # mm, rollouts
+goal_radius: ${.planner.goal_radius}   # mm, planning (every planner; beliefjax/conf/planning/hand.yaml)
+                             # reach_radius (10 mm), rollouts (10 per plan) and the workspace's cell,
+                             # min_count and grow: the same preset; its data: models.data
 obstacle_inflation: 1.15     # the planner sees the obstacles' radii times this (the authors used 1.1-1.2);
                              # rollouts fail inside their true radii
-rollouts: 10                 # per plan, in native MuJoCo from fresh grasps
 workspace:                   # occupancy workspace of the held positions of models.data (envs/hand/workspace.py):
-  cell: 1.0                  # goals outside it are refused; the planner's particles must stay in it
-  min_count: 2
-  grow: 4                    # cells (mm) the occupancy grid is grown by: goals 1, 3 and 4 have their centres
-                             # 3.3, 2.3 and 1.7 mm beyond the nearest held position of data/hand_s0
-  planner_validity: true     # false: the workspace only refuses goals
-planner:                     # set on every planner (the hand's units are mm, point2d's presets are not)
-  dominance_radius: 0.5      # mm
-  selection_temperature: 5.0 # on cost + heuristic in mm
+  planner_validity: true     # goals outside it are refused; false: the planner's particles need not stay in it
 seed: 0                      # goal g, run r plans with seed + 100 g + r; its rollouts are seeded with the same
 progress: true

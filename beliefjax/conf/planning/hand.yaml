@@ -1,0 +1,17 @@
+# Planning on the hand (millimetres; Table 3 reads these too, docs/hand.md): the paper's MC-dropout
+# BNN and the failure classifier trained on the hand's 2.4 M transitions (collect env=hand, then
+# train model=bnn / model=classifier on data/hand_2m4), the workspace fitted to that data's held
+# positions, 10 native-MuJoCo rollouts reached within 10 mm.
+planner:
+  goal_radius: 7.0           # mm, planning (the authors')
+  dominance_radius: 0.5      # mm (and loads weighted by the env's dominance_scale)
+  selection_temperature: 5.0 # on cost + heuristic in mm
+transition: runs/hand2m4/bnn/model.msgpack
+validity: runs/hand2m4/classifier/model.msgpack
+workspace:
+  data: data/hand_2m4
+  cell: 1.0                  # mm
+  min_count: 2
+  grow: 4                    # cells: goals 1, 3 and 4 of Table 3 lie 1.7-3.3 mm beyond the nearest held position
+reach_radius: 10.0           # mm, rollouts
+rollouts: 10                 # native MuJoCo executions from fresh grasps
