@@ -145,7 +145,8 @@ def run_acrobot(cfg: DemoConfig) -> dict[str, Any]:
         env = env_from_config(c["env"])  # the preset may set env fields per algorithm (candidate torques)
         params = env.default_params()
         model, _ = build_model(ModelSpec(num_moment_samples=int(c["num_moment_samples"])), env, params)
-        one, _ = _plan_all(dataclasses.replace(cfg, algorithms=(algo,)), model, env, params, f"[{i + 1}/{len(cfg.algorithms)}]")
+        one, _ = _plan_all(dataclasses.replace(cfg, algorithms=(algo,)), model, env, params,
+                           f"[{i + 1}/{len(cfg.algorithms)}]")
         runs += one
         r = one[0]
         rec = dict(trial=0, solved=bool(r.plan.solved), path=dict(means=r.plan.means.tolist()))
@@ -162,7 +163,6 @@ def run_hand(cfg: DemoConfig) -> dict[str, Any]:
     """The hand: the BNN + classifier of its planning preset (or ones fitted here on ``transitions``
     native transitions), STANDARD and ROBUST plans to the env's goal inside the data's workspace, each
     rolled out in native MuJoCo from fresh grasps; a figure of the plans, rollouts and trees."""
-    from beliefjax import data as bdata
     from beliefjax.collect import CollectConfig, collect
     from beliefjax.config import build, compose, env_from_config, to_container
     from beliefjax.pipeline import ModelSpec, build_model, config_digest
@@ -220,7 +220,8 @@ def run_hand(cfg: DemoConfig) -> dict[str, Any]:
                                      reached=ro.reached.tolist(), failed_step=ro.failed_step.tolist()))
         records[r.algorithm] = [rec]
     exp = dict(goals=[dict(center=center.tolist(), obstacles="env")], obstacle_sets=dict(env=_circles(env, params)),
-               obstacle_inflation=1.0, goal_radius=float(c["planner"]["goal_radius"]), reach_radius=float(c["reach_radius"]))
+               obstacle_inflation=1.0, goal_radius=float(c["planner"]["goal_radius"]),
+               reach_radius=float(c["reach_radius"]))
     fig_path = out / "demo.png"
     figure5_hand(records, exp, params.workspace, fig_path, title=f"hand: plans to ({center[0]:g}, {center[1]:g}) mm, "
                  f"{cfg.rollouts} native rollouts each")
