@@ -80,6 +80,9 @@ class HandConfig:
     # beliefs at one position with different loads (a squeeze: 0.014 N m, 0.12 mm a step) are not merged;
     # 50: a squeeze step counts as 0.7 mm. 0: position only.
     dominance_load_scale: float = 50.0
+    # a parameter file of ``python -m beliefjax.calibrate`` (a file in models/, or a path; docs/hand.md,
+    # "Calibration"): its values replace the MJCF's (and grasp_target) after loading. None: the MJCF as it is.
+    calibration: str | None = None
 
     def __post_init__(self):
         def positive(name, integer=False):
@@ -229,6 +232,99 @@ def set_distal_tendon_ratio(m: mujoco.MjModel, ratio: float, source: str = "mode
         m.wrap_prm[wraps[0]] = ratio
 
 
+# The parameters a calibration sets (``python -m beliefjax.calibrate``), in SI units, both fingers alike:
+# name -> (MjModel field, the names of the joints / actuators / pairs it is indexed by, column).
+# ``grasp_command`` is the task's grasp_target, not a model field.
+CALIBRATION_FIELDS: dict[str, tuple[str, tuple[str, ...], int]] = {
+    "prox_stiffness": ("jnt_stiffness", ("l_prox", "r_prox"), -1),  # N m/rad
+    "dist_stiffness": ("jnt_stiffness", ("l_dist", "r_dist"), -1),
+    "prox_rest": ("qpos_spring", ("l_prox", "r_prox"), -1),  # rad, the springs' rest angles
+    "dist_rest": ("qpos_spring", ("l_dist", "r_dist"), -1),
+    "finger_damping": ("dof_damping", L.FINGER_JOINTS, -1),  # N m s/rad
+    "finger_armature": ("dof_armature", L.FINGER_JOINTS, -1),  # kg m^2
+    "spin_damping": ("dof_damping", ("obj_spin",), -1),  # N m s/rad, the object's spin
+    "spin_armature": ("dof_armature", ("obj_spin",), -1),  # kg m^2, added to the object's own inertia
+    "slide_damping": ("dof_damping", L.OBJECT_JOINTS, -1),  # N s/m
+    "friction": ("pair_friction", (), 0),  # sliding friction of every pair (both tangential directions)
+    "contact_timeconst": ("pair_solref", (), 0),  # s
+    "contact_dampratio": ("pair_solref", (), 1),
+    "solimp_dmin": ("pair_solimp", (), 0),
+    "servo_gain": ("actuator_gainprm", L.SERVOS, 0),  # N m of tendon tension per unit command
+    "tendon_stiffness": ("actuator_biasprm", L.SERVOS, 1),  # N m/rad of tendon length (stored negated)
+}
+CALIBRATION_NAMES = ("distal_ratio", *CALIBRATION_FIELDS, "object_mass", "grasp_command")
+CALIBRATION_FORMAT = "beliefjax-hand-calibration"
+
+
+def _calibration_index(m: mujoco.MjModel, field: str, names: tuple[str, ...]) -> np.ndarray:
+    if not names:
+        return np.arange(m.npair)
+    if field.startswith("actuator"):
+        return np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in names])
+    j = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names])
+    return m.jnt_qposadr[j] if field == "qpos_spring" else m.jnt_dofadr[j] if field.startswith("dof") else j
+
+
+def calibration_value(m: mujoco.MjModel, name: str) -> float:
+    """The current value of a calibration parameter ``name`` (``CALIBRATION_NAMES``) in ``m`` (SI units)."""
+    if name == "distal_ratio":
+        tid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, "l_tendon")
+        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "l_dist")
+        w = [w for w in range(m.tendon_adr[tid], m.tendon_adr[tid] + m.tendon_num[tid]) if m.wrap_objid[w] == jid]
+        return float(m.wrap_prm[w[0]])
+    if name == "object_mass":
+        return float(m.body_mass[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, L.OBJECT)])
+    field, names, col = CALIBRATION_FIELDS[name]
+    a = getattr(m, field)[_calibration_index(m, field, names)]
+    v = float((a if col < 0 else a[:, col])[0])
+    return -v if name == "tendon_stiffness" else v
+
+
+def apply_calibration(m: mujoco.MjModel, values: dict[str, float], source: str = "calibration") -> None:
+    """Write calibrated parameters ``values`` (name -> SI value; ``grasp_command`` is skipped: a task
+    constant) into ``m`` in place and recompute its derived constants (``mj_setConst``)."""
+    for name, v in values.items():
+        v = float(v)
+        if name not in CALIBRATION_NAMES or not np.isfinite(v):
+            raise ValueError(f"{source}: {name} = {v!r}: not a finite value of a calibration parameter "
+                             f"{list(CALIBRATION_NAMES)}")
+        if name == "distal_ratio":
+            set_distal_tendon_ratio(m, v, source=source)
+        elif name == "object_mass":
+            b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, L.OBJECT)
+            m.body_inertia[b] *= v / m.body_mass[b]
+            m.body_mass[b] = v
+        elif name in CALIBRATION_FIELDS:
+            field, names, col = CALIBRATION_FIELDS[name]
+            arr, idx = getattr(m, field), _calibration_index(m, field, names)
+            v = -v if name == "tendon_stiffness" else v
+            if col < 0:
+                arr[idx] = v
+            else:
+                arr[idx, col] = v
+                if name == "friction":
+                    arr[idx, 1] = v
+    mujoco.mj_setConst(m, mujoco.MjData(m))
+
+
+def load_calibration(path: str) -> dict[str, float]:
+    """The parameter values (name -> SI value) of a calibration file (a file in models/, or a path)."""
+    import json
+
+    from beliefjax import mjcf
+
+    p = Path(path)
+    p = p if p.is_file() else mjcf.path(path)
+    try:
+        doc = json.loads(Path(p).read_text())
+    except (OSError, ValueError) as e:
+        raise ValueError(f"hand: cannot read calibration {path}: {e}") from None
+    if not isinstance(doc, dict) or doc.get("format") != CALIBRATION_FORMAT or \
+            not isinstance(doc.get("parameters"), dict):
+        raise ValueError(f"hand: {p} is not a calibration file (format {CALIBRATION_FORMAT!r} with 'parameters')")
+    return {k: float(v) for k, v in doc["parameters"].items()}
+
+
 def step_data(model: mjx.Model) -> mjx.Data:
     """``mjx.make_data(model)`` with the dtypes ``mjx.step`` returns, so that it can be a scan's carry
     (under jax_enable_x64 a step returns some integer fields as int64)."""
@@ -248,11 +344,16 @@ class Hand(Env):
     name: str = "hand"
     mj_model: mujoco.MjModel = dataclasses.field(init=False, repr=False, compare=False)
     layout: L.Layout = dataclasses.field(init=False, repr=False, compare=False)
+    calibration: dict = dataclasses.field(init=False, repr=False, compare=False)  # HandConfig.calibration's values
 
     def __post_init__(self):
         m = load_model(self.config.model_file)
         set_object_radius(m, self.config.object_radius / 1000.0, source=self.config.model_file)
         set_distal_tendon_ratio(m, self.config.distal_tendon_ratio, source=self.config.model_file)
+        values = load_calibration(self.config.calibration) if self.config.calibration else {}
+        if values:
+            apply_calibration(m, values, source=self.config.calibration)
+        object.__setattr__(self, "calibration", values)
         object.__setattr__(self, "mj_model", m)
         object.__setattr__(self, "layout", L.Layout.of(m, source=self.config.model_file))
 
@@ -274,7 +375,8 @@ class Hand(Env):
         c = self.config
         return HandParams(
             model=mjx.put_model(self.mj_model, impl="jax"),  # the JAX backend, whatever the device
-            lam=as_array(c.lam), servo_noise=as_array(c.servo_noise), grasp_target=as_array(c.grasp_target),
+            lam=as_array(c.lam), servo_noise=as_array(c.servo_noise),
+            grasp_target=as_array(self.calibration.get("grasp_command", c.grasp_target)),
             grasp_target_std=as_array(c.grasp_target_std),
             start_mean=as_array(c.start_mean), start_jitter=as_array(c.start_jitter),
             load_max=as_array(c.load_max), command_range=as_array(c.command_range),
