@@ -74,7 +74,8 @@ for p in $parts; do
     solvers)
       # The GP's two per-query solvers on the carried default-config fit (runs/models/gp) and the Table 2
       # classifier: the per-particle GP, then ROBUST with the learned GP (candidate means are per-query solves).
-      ck=runs/models/gp/model.msgpack; cl=runs/models/classifier/model.msgpack
+      # GP_CK / GP_CL: other checkpoints (e.g. /tmp/gp/gp/model.msgpack of gpfit in the same call)
+      ck=${GP_CK:-runs/models/gp/model.msgpack}; cl=${GP_CL:-runs/models/classifier/model.msgpack}
       timed timeout ${SOLVERS_MODELS_LIMIT:-200} python3 benchmarks/bench_models.py --gp-checkpoint $ck \
         --models gp-particle,gp-particle-blocked --query-block 65536 --gp-chunk ${GP_CHUNK:-32768} \
         --out "$OUT/bench_solvers.json" 2>&1 | tee "$OUT/bench_solvers.log"
@@ -84,7 +85,7 @@ for p in $parts; do
         --out "$OUT/bench_solvers_fb16k.json" 2>&1 | tee "$OUT/bench_solvers_fb16k.log"
       # candidates ordered by the GP's guide (default) and, as the same-run baseline, by its own mean
       timed timeout ${SOLVERS_PLANNER_LIMIT:-150} python3 benchmarks/bench_planner.py --model gp --checkpoint $ck \
-        --classifier $cl --batches ${SOLVERS_BATCHES:-1 8 32 128} --candidate-means guide model --seeds 3 \
+        --classifier $cl --batches ${SOLVERS_BATCHES:-1 8 32 128 256} --candidate-means guide model --seeds 3 \
         --time-limit 10 --skip-propagation 2>&1 | tee "$OUT/bench_planner_cholesky.log"
       timed timeout ${SOLVERS_PLANNER_LIMIT:-150} python3 benchmarks/bench_planner.py --model gp --checkpoint $ck \
         --classifier $cl --gp-solver blocked --batches 8 --candidate-means model --seeds 3 --time-limit 10 \
