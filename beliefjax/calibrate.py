@@ -93,7 +93,9 @@ class CalibrateConfig:
     rounds: int = 2  # grasp matching + fit, repeated (the grasps re-matched under the fitted parameters)
     max_iters: int = 15  # Gauss-Newton iterations per round
     fd_step: float = 1e-3  # finite-difference step of the optimiser's (unit-scaled) variables
-    match_tol_mm: float = 0.05  # a grasp matches a first state within this (mm; loads: this x 0.01 N m)
+    # a grasp matches a first state within this (mm; loads: this x 0.01 N m), else it is refused. The
+    # grasp centres the object: their x at the start, under asymmetric commands, is within 0.5 mm of ours
+    match_tol_mm: float = 0.5
     match_iters: int = 12
     threads: int = 0  # rollout threads (0: one per core)
     report: bool = True  # sysid's HTML report
@@ -303,7 +305,7 @@ class Replayer:
 def recorded_commands(ex: Executions, cfg: CalibrateConfig, grasp_command: float) -> np.ndarray:
     """(E, T + 1, 2) servo commands relative to ``grasp_command``: row 0 the grasp's (the recorded command
     in command mode, else 0 until matched), row k the command of action k."""
-    first = ex.obs[:, 0, 2:] / cfg.load_scale - grasp_command if cfg.recorded_load == "command" else 0.0
+    first = ex.obs[:, :1, 2:] / cfg.load_scale - grasp_command if cfg.recorded_load == "command" else 0.0
     return first + np.concatenate([np.zeros((len(ex), 1, 2)), np.cumsum(ex.dcmd, axis=1)], axis=1)
 
 
@@ -347,7 +349,7 @@ def match_grasps(rep: Replayer, m: mujoco.MjModel, ex: Executions, cfg: Calibrat
     mu = np.full(e, 1e-2)
     h = 0.02
     for _ in tqdm(range(cfg.match_iters), desc=f"grasps ({where})", disable=not progress, leave=False):
-        todo = np.nonzero(np.abs(f).max(1) > cfg.match_tol_mm)[0]
+        todo = np.nonzero(np.abs(f).max(1) > min(0.02, cfg.match_tol_mm))[0]  # as close as it gets
         if not len(todo):
             break
         pts = np.concatenate([z[todo] + h * np.eye(n)[j] for j in range(n)])

@@ -21,7 +21,7 @@ seed: 0
 rounds: 2               # grasp matching + fit, repeated with the grasps re-matched
 max_iters: 15           # Gauss-Newton iterations a round
 fd_step: 0.001          # finite-difference step of the unit-scaled variables
-match_tol_mm: 0.05
+match_tol_mm: 0.5       # a first state no grasp reaches within this (mm; loads x 0.01 N m) is refused
 match_iters: 12
 threads: 0              # rollout threads (0: one per core)
 report: true            # sysid's HTML report (out/sysid/report.html)
