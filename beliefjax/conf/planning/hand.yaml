@@ -2,6 +2,11 @@
 # BNN and the failure classifier trained on the hand's 2.4 M transitions (collect env=hand, then
 # train model=bnn / model=classifier on data/hand_2m4), the workspace fitted to that data's held
 # positions, 10 native-MuJoCo rollouts reached within 10 mm.
+env:
+  # the goal of `plan env=hand` and the hand's demo: on the arch's band at x = 50 mm (held positions
+  # there: y 103 median, 77-108 at 1-99 %), 52 mm along the arch from the grasp at (0, 118). Table 3
+  # sets its own goals; the paper's lie below the band of the simulated arch (docs/hand.md).
+  goal_center: [50.0, 103.0]
 planner:
   goal_radius: 7.0           # mm, planning (the authors')
   dominance_radius: 0.5      # mm (and loads weighted by the env's dominance_scale)
