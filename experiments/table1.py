@@ -65,9 +65,9 @@ ROWS = [("Initial Solution Time [s]", "initial_solution_time", "{:.1f}"),
         ("Planning Solved Rate", "solved_rate", "{:.2f}"),
         ("Reached Goal Success Rate", "reached_rate", "{:.2f}"),
         ("Validity Rate", "valid_rate", "{:.2f}")]
-# How upright the "reached" states are (the goal is a ball in state space; a large radius admits
-# configurations far from the upright): tip heights in m, the upright tip is at l1 + l2 = 2 m.
+# How upright the plans and rollouts end: tip heights in m, the upright tip is at l1 + l2 = 2 m.
 TIP_ROWS = [("Final Tip Height of the Plan [m]", "plan_tip_height", "{:.2f}"),
+            ("Final Tip Height of the Valid Rollouts [m]", "rollout_tip_height", "{:.2f}"),
             ("Rollouts Ending with the Tip above 1 m", "rollout_tip_above_1m", "{:.2f}")]
 
 
@@ -183,24 +183,27 @@ def sst_records(env_node: dict[str, Any], exp: dict[str, Any], out: Path
 
 
 def tip_heights(records: Sequence[dict[str, Any]], params) -> dict[str, float | None]:
-    """Over the solved trials: the mean tip height of the plan's final belief mean, and the mean
-    fraction of a plan's valid rollouts whose final tip is above 1 m (failed rollouts count as not)."""
+    """Over the solved trials: the mean tip height of the plan's final belief mean, the mean final tip
+    height of a plan's valid rollouts (averaged over the plans that have one), and the mean fraction of a
+    plan's rollouts whose final tip is above 1 m (failed rollouts count as not)."""
     l1, l2 = float(np.asarray(params.l1)), float(np.asarray(params.l2))
 
     def tip_y(x: np.ndarray) -> np.ndarray:
         return -l1 * np.cos(x[..., 0]) - l2 * np.cos(x[..., 0] + x[..., 1])
 
-    plan_y, above = [], []
+    plan_y, ro_y, above = [], [], []
     for r in records:
         if not r.get("solved") or not (r.get("path") or {}).get("means"):
             continue
         plan_y.append(float(tip_y(np.asarray(r["path"]["means"][-1]))))
         ro = r.get("rollouts")
         if ro:
-            final = np.asarray(ro["states"])[:, -1]
-            above.append(float(np.mean(np.asarray(ro["valid"]) & (tip_y(final) > 1.0))))
-    return dict(plan_tip_height=float(np.mean(plan_y)) if plan_y else None,
-                rollout_tip_above_1m=float(np.mean(above)) if above else None)
+            final, valid = np.asarray(ro["states"])[:, -1], np.asarray(ro["valid"], bool)
+            above.append(float(np.mean(valid & (tip_y(final) > 1.0))))
+            if valid.any():
+                ro_y.append(float(np.mean(tip_y(final[valid]))))
+    mean = lambda v: float(np.mean(v)) if v else None  # noqa: E731
+    return dict(plan_tip_height=mean(plan_y), rollout_tip_height=mean(ro_y), rollout_tip_above_1m=mean(above))
 
 
 def markdown_table(summary: dict[str, dict[str, Any]], algorithms: Sequence[str], exp: dict[str, Any],

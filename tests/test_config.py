@@ -9,12 +9,21 @@ import beliefjax
 from beliefjax.config import build, compose, env_from_config, options
 from beliefjax.planner import PlannerConfig, from_dict
 
+# Presets that are not a registry entry at its defaults: preset -> (registry name it builds, the factory and
+# overrides it equals). env=acrobot is Table 1's acrobot (the sparse_rrt constants, durations, the reference
+# goal) under the registry name "acrobot"; env=acrobot_book is beliefjax.make("acrobot").
+DERIVED_ENVS = {
+    "acrobot": ("acrobot", "acrobot_sparse_rrt", dict(max_action_steps=5, goal_metric="tip", goal_radius=2.0)),
+    "acrobot_book": ("acrobot", "acrobot", {}),
+}
+
 
 @pytest.mark.parametrize("name", options("env"))
 def test_every_env_preset_composes_to_the_factorys_config(name):
     node = compose("collect", [f"env={name}"]).env
-    assert node.name == name
-    assert env_from_config(node).config == beliefjax.make(name).config
+    registry, factory, overrides = DERIVED_ENVS.get(name, (name, name, {}))
+    assert node.name == registry
+    assert env_from_config(node).config == beliefjax.make(factory, **overrides).config
 
 
 @pytest.mark.parametrize("algorithm", options("planner"))

@@ -199,3 +199,20 @@ def test_cli_runs_and_its_yaml_holds_the_defaults(tmp_path):
     summary = next(csv.DictReader(open(tmp_path / "summary.csv")))
     assert summary["trials"] == "2" and "solved_rate_10s" in summary
     assert (tmp_path / "plans.npz").exists() and (tmp_path / "config.yaml").exists()
+
+
+def test_goal_samples_lie_in_the_goal():
+    from beliefjax.peers.sst import goal_offset
+
+    rng = np.random.default_rng(0)
+    for kw in (dict(goal_metric="tip", goal_radius=2.0), dict(goal_radius=0.5),
+               dict(goal_metric="tip", goal_radius=2.0, goal_max_velocity=0.5)):
+        env = make_acrobot_sparse_rrt(**kw)
+        p = env.default_params()
+        d = np.stack([goal_offset(env.config, kw["goal_radius"], np.asarray(p.max_vel), rng.uniform, rng.normal)
+                      for _ in range(200)])
+        x = jnp.asarray(d + np.array([np.pi, 0.0, 0.0, 0.0]), jnp.float32)
+        inside = np.asarray(jax.vmap(env.in_goal, in_axes=(None, 0))(p, x))
+        assert inside.mean() == 1.0, kw
+        if "goal_max_velocity" in kw:
+            assert np.abs(d[:, 2:]).max() <= 0.5

@@ -18,8 +18,9 @@ costs, beside STANDARD and ROBUST. The problem handed to OMPL is the env's, piec
 - **validity**: the env's ``is_valid`` (obstacles, self collision, velocity bounds) after every RK4
   substep, as ``env.step`` tests it: a failing action leaves the state at the first invalid substep,
   OMPL's validity check of that state fails, and the control ends at the last valid action.
-- **goal**: ``env.goal_distance(x) <= goal radius`` (the angle-wrapped upright with near-zero
-  velocity, ``env.in_goal``), sampled uniformly in that ball for SST's goal bias.
+- **goal**: ``env.goal_distance(x) <= goal radius``, i.e. ``env.in_goal`` by the env's ``goal_metric``
+  (the angle-wrapped state ball around the upright at rest, or the reference code's tip distance),
+  sampled uniformly in that region for SST's goal bias.
 
 What it does not model: the torque noise, and with it any notion of risk; SST's cost is OMPL's
 default path length (the sum of the state-space distances between tree nodes), not the belief
@@ -43,7 +44,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from beliefjax.envs.acrobot import Acrobot, AcrobotParams
+from beliefjax.envs.acrobot import TIP_SCALE, Acrobot, AcrobotParams
 from beliefjax.rollout import RolloutResult, rollout
 
 INSTALL_HINT = 'pip install -e ".[peers]"  (ompl==1.7.0)'
@@ -424,8 +425,8 @@ def _goal_class():
     ob, _, ou = import_ompl()
 
     class Goal(ob.GoalSampleableRegion):
-        """``env.goal_distance(x) <= goal radius``, i.e. ``env.in_goal``; samples uniformly in that ball
-        (state coordinates) for SST's goal bias."""
+        """``env.goal_distance(x) <= goal radius``, i.e. ``env.in_goal``; samples that region for SST's
+        goal bias (``sample_offset``)."""
 
         def __init__(self, si, run: _Run):
             super().__init__(si)
@@ -443,8 +444,7 @@ def _goal_class():
             return d
 
         def sampleGoal(self, state):  # noqa: N802
-            z = np.array([self.rng.gaussian01() for _ in range(4)])
-            d = self.radius * self.rng.uniform01() ** 0.25 * z / max(float(np.linalg.norm(z)), 1e-12)
+            d = self.sample_offset()
             state[0].value = _so2(math.pi + d[0])
             state[1].value = float(d[1])
             v = state[2]
@@ -454,10 +454,36 @@ def _goal_class():
             a[0] = math.pi + float(d[0])
             a[1] = float(d[1])
 
+        def sample_offset(self) -> np.ndarray:
+            return goal_offset(self.run.sst.env.config, self.radius, self.run.sst.max_vel, self.rng.uniform01,
+                               self.rng.gaussian01)
+
         def maxSampleCount(self):  # noqa: N802
             return 1 << 30
 
     return Goal
+
+
+def goal_offset(cfg, radius: float, max_vel: np.ndarray, uniform01: Callable[[], float],
+                gaussian01: Callable[[], float]) -> np.ndarray:
+    """A goal state's offset from (pi, 0, 0, 0), for SST's goal bias: uniform in the state ball
+    (``goal_metric`` "state"), or ("tip") angles uniform among those whose unit-link tip lies within the
+    radius (rejection from a box around the upright; the tip moves by about ``|2 a + b|`` link lengths
+    there) and velocities uniform within the bounds and ``goal_max_velocity``."""
+    if cfg.goal_metric != "tip":
+        z = np.array([gaussian01() for _ in range(4)])
+        return radius * uniform01() ** 0.25 * z / max(float(np.linalg.norm(z)), 1e-12)
+    r = radius / TIP_SCALE  # in link lengths
+    a = b = 0.0
+    for _ in range(1000):
+        a = (2 * uniform01() - 1) * r
+        b = -2 * a + (2 * uniform01() - 1) * 2 * r
+        tip = np.array([math.sin(math.pi + a) + math.sin(math.pi + a + b),
+                        -math.cos(math.pi + a) - math.cos(math.pi + a + b)])
+        if TIP_SCALE * float(np.linalg.norm(tip - np.array([0.0, 2.0]))) <= radius:
+            break
+    vmax = np.minimum(np.asarray(max_vel, np.float64), cfg.goal_max_velocity)
+    return np.array([a, b, *[(2 * uniform01() - 1) * float(m) for m in vmax]])
 
 
 def plan_sst(env: Acrobot, *, seed: int, time_limit: float, params: AcrobotParams | None = None,

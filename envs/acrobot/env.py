@@ -25,6 +25,12 @@ import numpy as np
 from beliefjax.dataclass_config import build
 from beliefjax.env import ActionSpace, Env, Goal, Obstacles, as_array, device_values, params_class
 
+GOAL_METRICS = ("state", "tip")
+HEURISTICS = ("tip", "goal_distance", "energy_tip")
+# The reference code's link length in its distance (sparse_rrt, src/systems/two_link_acrobot.cpp: LENGTH):
+# goal_metric "tip" measures the tips of unit links in these units.
+TIP_SCALE = 20.0
+
 
 @dataclasses.dataclass(frozen=True)
 class AcrobotConfig:
@@ -72,10 +78,20 @@ class AcrobotConfig:
     # sample_state's velocities: uniform within this fraction of the bounds (at the full bounds most
     # random-torque episodes fail within two steps; at 0.25 they last about seven).
     sample_velocity_scale: float = 0.25
-    goal_radius: float = 0.5            # ball around (pi, 0, 0, 0) in state coordinates
+    goal_radius: float = 0.5            # the goal test's radius, in goal_metric's units
+    # The goal test (``goal_distance``): "state", the angle-wrapped Euclidean distance to (pi, 0, 0, 0) in
+    # state coordinates (rad, rad/s); "tip", the sparse_rrt / PRACSYS reference code's acrobot distance,
+    # TIP_SCALE = 20 times the distance between the tips of unit links (its radius 2 is a tip within 0.1
+    # link lengths of the upright tip), velocities free as there, unless ``goal_max_velocity`` bounds them:
+    # each rad/s of joint speed beyond it adds TIP_SCALE to the distance.
+    goal_metric: str = "state"
+    goal_max_velocity: float = math.inf  # rad/s, for goal_metric "tip"
     # The planner's heuristic: "tip", the paper's task-space distance between the tip and the upright
-    # tip (m); "goal_distance", the goal test's own angle-wrapped state distance to the upright at rest.
+    # tip (m); "goal_distance", the goal test's own distance (``goal_distance``) to the goal centre;
+    # "energy_tip", the tip distance plus ``heuristic_energy_weight`` (m per J) times the gap between the
+    # total energy and the goal centre's (the upright at rest), so that energy-pumping swings improve it.
     heuristic: str = "tip"
+    heuristic_energy_weight: float = 0.1
 
     def __post_init__(self):
         def need(cond: bool, field: str, rule: str):
@@ -102,7 +118,10 @@ class AcrobotConfig:
             if len(b) != 4 or not (b[0] < b[2] and b[1] < b[3]):
                 raise ValueError(f"acrobot: obstacles[{i}] = {b!r} must be (x_low, y_low, x_high, y_high) "
                                  "with x_low < x_high and y_low < y_high")
-        need(self.heuristic in ("tip", "goal_distance"), "heuristic", "must be 'tip' or 'goal_distance'")
+        need(self.heuristic in HEURISTICS, "heuristic", f"must be one of {list(HEURISTICS)}")
+        need(self.goal_metric in GOAL_METRICS, "goal_metric", f"must be one of {list(GOAL_METRICS)}")
+        need(isinstance(self.goal_max_velocity, (int, float)) and not isinstance(self.goal_max_velocity, bool)
+             and self.goal_max_velocity > 0, "goal_max_velocity", "must be a positive number (inf: no bound)")
         lo, hi = self.sample_theta1_range
         need(lo < hi, "sample_theta1_range", "must be (low, high) with low < high")
         need(0.0 <= self.sample_velocity_scale <= 1.0, "sample_velocity_scale", "must lie in [0, 1]")
@@ -113,7 +132,7 @@ class AcrobotConfig:
 # derived from the config. Integer fields (substeps, quadrature_points, link_points) fix shapes and
 # loop lengths, so they stay static on ``env.config``.
 AcrobotParams = params_class(
-    "AcrobotParams", AcrobotConfig, exclude=("max_vel1", "max_vel2", "goal_radius"),
+    "AcrobotParams", AcrobotConfig, exclude=("max_vel1", "max_vel2", "goal_radius", "goal_max_velocity"),
     extra=dict(
         max_vel=jax.Array,         # (2,)
         quad_nodes=jax.Array,      # (Q,) standard-normal quantiles at (i + 1/2) / Q
@@ -148,6 +167,12 @@ def dsdt(p: AcrobotParams, s: jax.Array, tau: jax.Array) -> jax.Array:
              / (m2 * lc2**2 + i2 - d2**2 / d1))
     ddth1 = (tau1 - d2 * ddth2 - phi1) / d1
     return jnp.stack([dth1, dth2, ddth1, ddth2])
+
+
+def unit_tip(x: jax.Array) -> jax.Array:
+    """The tip (2,) of two unit links at angles x[0], x[0] + x[1] (theta1 = 0 hangs down, y up)."""
+    th1, th12 = x[0], x[0] + x[1]
+    return jnp.stack([jnp.sin(th1) + jnp.sin(th12), -jnp.cos(th1) - jnp.cos(th12)])
 
 
 def rk4_step(p: AcrobotParams, s: jax.Array, tau: jax.Array) -> jax.Array:
@@ -259,9 +284,18 @@ class Acrobot(Env):
 
     # -- goal ----------------------------------------------------------------------------------
     def goal_distance(self, params: AcrobotParams, x: jax.Array, center: jax.Array | None = None) -> jax.Array:
-        """Angle-aware distance to a goal centre (default: upright at rest): angle differences wrapped
-        to [-pi, pi), so theta1 = pi + 2 pi k are all the upright."""
-        d = x - (params.goal.center if center is None else center)
+        """Distance to a goal centre (default: upright at rest), by ``goal_metric``. "state": angle
+        differences wrapped to [-pi, pi), so theta1 = pi + 2 pi k are all the upright; "tip": TIP_SCALE
+        times the distance between the tips of unit links (the reference code's), plus TIP_SCALE per rad/s
+        of joint speed difference beyond ``goal_max_velocity``."""
+        c = params.goal.center if center is None else center
+        if self.config.goal_metric == "tip":
+            d = TIP_SCALE * jnp.linalg.norm(unit_tip(x) - unit_tip(c))
+            if math.isinf(self.config.goal_max_velocity):
+                return d
+            excess = jnp.max(jnp.abs(x[2:4] - c[2:4])) - self.config.goal_max_velocity
+            return d + TIP_SCALE * jnp.maximum(excess, 0.0)
+        d = x - c
         d = jnp.concatenate([_wrap(d[:2]), d[2:]])
         return jnp.linalg.norm(d)
 
@@ -272,13 +306,28 @@ class Acrobot(Env):
 
     def heuristic(self, params: AcrobotParams, x: jax.Array, goal: Goal) -> jax.Array:
         """The paper's heuristic (Sec. 6.1.1): the distance between the tip and the tip of the goal
-        configuration, in task space (m); with ``heuristic = "goal_distance"`` the goal test's
-        angle-wrapped state distance to the goal centre instead."""
+        configuration, in task space (m); with ``heuristic = "goal_distance"`` the goal test's distance to
+        the goal centre instead; with "energy_tip" the tip distance plus ``heuristic_energy_weight`` times
+        ``|energy(x) - energy(goal centre)|``."""
         if self.config.heuristic == "goal_distance":
             return self.goal_distance(params, x, goal.center)
         _, tip = self.joint_positions(params, x)
         _, goal_tip = self.joint_positions(params, goal.center)
-        return jnp.linalg.norm(tip - goal_tip)
+        h = jnp.linalg.norm(tip - goal_tip)
+        if self.config.heuristic == "energy_tip":
+            h = h + params.heuristic_energy_weight * jnp.abs(self.energy(params, x) - self.energy(params, goal.center))
+        return h
+
+    def energy(self, params: AcrobotParams, x: jax.Array) -> jax.Array:
+        """Total mechanical energy T + V (J), V = 0 at the pivot's height (the mass matrix of ``dsdt``)."""
+        p = params
+        th1, th2, w1, w2 = x[0], x[1], x[2], x[3]
+        m11 = p.m1 * p.lc1**2 + p.m2 * (p.l1**2 + p.lc2**2 + 2 * p.l1 * p.lc2 * jnp.cos(th2)) + p.i1 + p.i2
+        m12 = p.m2 * (p.lc2**2 + p.l1 * p.lc2 * jnp.cos(th2)) + p.i2
+        m22 = p.m2 * p.lc2**2 + p.i2
+        kinetic = 0.5 * (m11 * w1**2 + 2 * m12 * w1 * w2 + m22 * w2**2)
+        potential = -p.g * (p.m1 * p.lc1 * jnp.cos(th1) + p.m2 * (p.l1 * jnp.cos(th1) + p.lc2 * jnp.cos(th1 + th2)))
+        return kinetic + potential
 
     # -- dynamics ------------------------------------------------------------------------------
     def init_state(self, params: AcrobotParams, *, key: jax.Array) -> jax.Array:

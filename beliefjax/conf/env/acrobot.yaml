@@ -10,4 +10,5 @@ defaults:
   - _self_
 name: acrobot
 max_action_steps: 5         # an action is (torque, duration of 1..5 env steps of 0.2 s)
-goal_radius: 2.0            # 0.5 and 1.0 found no plan within 45-60 s
+goal_metric: tip            # the reference code's goal test: 20 x |tip - upright tip| (unit links) ...
+goal_radius: 2.0            # ... within 2, i.e. the tip within 0.1 link lengths of upright, any velocity
