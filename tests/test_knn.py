@@ -1,4 +1,4 @@
-"""The device kNN (grid index and blocked brute force) against scipy's cKDTree."""
+"""The device kNN (grid index, k-d partition and blocked brute force) against scipy's cKDTree."""
 
 import jax
 import jax.numpy as jnp
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from beliefjax.models.knn import build_index, knn
+from beliefjax.models.knn import _partition_level, build_index, knn
 
 
 @pytest.fixture
@@ -32,12 +32,14 @@ def _queries(rng, pts, q=400):
 
 
 @pytest.mark.parametrize("kind,opts", [("grid", {}), ("grid", dict(cell_quantile=0.05, max_cap=8, levels=1)),
-                                       ("brute", dict(block=257, query_block=100))])
+                                       ("brute", dict(block=257, query_block=100)),
+                                       ("partition", {}), ("partition", dict(leaf_size=16, probe=1, levels=1)),
+                                       ("partition", dict(leaf_size=5000))])
 def test_knn_matches_ckdtree_x64(x64, kind, opts):
     rng = np.random.default_rng(0)
     pts, k = _data(rng), 15
     q = _queries(rng, pts)
-    spec, index = build_index(pts, k, kind=kind, brute_above=10.0, **opts)  # the grid itself, never replaced
+    spec, index = build_index(pts, k, kind=kind, brute_above=10.0, reads_above=np.inf, **opts)  # never replaced
     assert spec.kind == kind
     d2, pos = jax.jit(lambda i, z: knn(spec, i, z, k))(index, jnp.asarray(q))
     ref_d, ref_i = cKDTree(pts).query(q, k=k)
@@ -45,11 +47,13 @@ def test_knn_matches_ckdtree_x64(x64, kind, opts):
     np.testing.assert_array_equal(np.asarray(index.order)[np.asarray(pos)], ref_i)
 
 
-def test_knn_float32_and_vmap_flattening():
+@pytest.mark.parametrize("kind", ["grid", "partition"])
+def test_knn_float32_and_vmap_flattening(kind):
     rng = np.random.default_rng(1)
     pts = _data(rng).astype(np.float32)
     q = _queries(rng, pts, q=200).astype(np.float32)
-    spec, index = build_index(pts, 10)
+    spec, index = build_index(pts, 10, kind=kind)
+    assert spec.kind == kind
     flat = jax.jit(lambda i, z: knn(spec, i, z, 10))(index, jnp.asarray(q))
     ref_d, _ = cKDTree(pts.astype(np.float64)).query(q.astype(np.float64), k=10)
     np.testing.assert_allclose(np.sqrt(np.asarray(flat[0])), ref_d, rtol=2e-5, atol=2e-6)
@@ -74,20 +78,67 @@ def test_knn_bad_input():
         build_index(pts[:, 0], 5)
 
 
-def test_clustered_points_get_the_brute_force_index():
+def test_clustered_points_get_the_partition_index():
     """A grid whose busiest neighbourhood holds a large share of the points (clustered data: most points
     in one small blob, a sparse rest) would read that share for every query; build_index returns the
-    brute-force index then, uniform points keep the grid, and both answer exactly."""
+    k-d partition then (or brute force, on request), uniform points keep the grid, and all answer exactly."""
     rng = np.random.default_rng(0)
     uniform = rng.uniform(-1, 1, (20_000, 3))
     clustered = np.concatenate([0.01 * rng.normal(size=(15_000, 3)), rng.uniform(-1, 1, (5_000, 3))])
     q = rng.uniform(-0.5, 0.5, (64, 3))
-    for pts, want in ((uniform, "grid"), (clustered, "brute")):
+    assert build_index(clustered.astype(np.float32), 16, clustered="brute")[0].kind == "brute"
+    for pts, want in ((uniform, "grid"), (clustered, "partition")):
         spec, index = build_index(pts.astype(np.float32), 16)
         assert spec.kind == want
         _, pos = knn(spec, index, jnp.asarray(q, jnp.float32), 16)
         got = np.sort(np.asarray(index.order)[np.asarray(pos)], axis=1)
         _, ref = cKDTree(pts.astype(np.float32)).query(q.astype(np.float32), k=16)
         assert np.mean(np.all(got == np.sort(ref, axis=1), axis=1)) > 0.98  # float32 ties aside
-    spec, _ = build_index(clustered.astype(np.float32), 16, brute_above=10.0)
+    spec, _ = build_index(clustered.astype(np.float32), 16, brute_above=10.0, reads_above=np.inf)
     assert spec.kind == "grid"  # the rule can be turned off
+
+
+def test_partition_duplicates_and_every_fallback_level(x64):
+    """Many exact copies of a few points (ties across leaves) and queries far outside the data; a
+    partition made to certify almost nothing at its first levels still answers exactly (the later
+    levels and brute force), and its automatic probe certifies nearly every query at once."""
+    rng = np.random.default_rng(3)
+    pts = _data(rng, 2000)
+    pts = np.concatenate([pts, np.repeat(pts[:5], 60, axis=0), np.repeat(pts[5:6] + 10.0, 30, axis=0)])
+    q = np.concatenate([_queries(rng, pts, q=200), pts[:5], pts[5:6] + 10.0])
+    k = 40
+    ref_d, _ = cKDTree(pts).query(q, k=k)
+
+    def check(spec, index):
+        d2, pos = jax.jit(lambda i, z: knn(spec, i, z, k))(index, jnp.asarray(q))
+        rows = np.asarray(index.order)[np.asarray(pos)]
+        np.testing.assert_allclose(np.sqrt(np.asarray(d2)), ref_d, rtol=1e-12, atol=1e-12)
+        assert all(len(set(r)) == k for r in rows)  # k distinct points...
+        np.testing.assert_allclose(np.linalg.norm(pts[rows] - q[:, None], axis=-1), ref_d, atol=1e-12)  # ...at those
+
+    first = jax.jit(lambda s, i, z: _partition_level(s, 0, k, i, z), static_argnums=0)
+    spec, index = build_index(pts, k, kind="partition", leaf_size=8, probe=1, levels=1)
+    assert spec.ring[0] == -(-k // int(np.diff(np.asarray(index.cell_start)).min()))  # leaves that hold k
+    assert spec.ring[1] == 4 * spec.ring[0]
+    assert float(np.mean(np.asarray(first(spec, index, jnp.asarray(q))[2]))) < 0.5
+    check(spec, index)
+    spec, index = build_index(pts, k, kind="partition")
+    assert float(np.mean(np.asarray(first(spec, index, jnp.asarray(q[:200]))[2]))) > 0.9
+    check(spec, index)
+
+
+def test_partition_small_sets():
+    """One leaf (N <= leaf_size) with k = N, and leaves of one point: still exact."""
+    rng = np.random.default_rng(4)
+    for n, k, leaf in ((30, 30, 256), (64, 5, 1)):
+        pts = rng.normal(size=(n, 3))
+        spec, index = build_index(pts, k, kind="partition", leaf_size=leaf, levels=0)
+        assert spec.kind == "partition" and int(index.cell_start[-1]) == n
+        q = rng.normal(size=(20, 3)) * 3
+        d2, _ = knn(spec, index, jnp.asarray(q), k)
+        ref_d, _ = cKDTree(pts).query(q, k=k)
+        np.testing.assert_allclose(np.sqrt(np.asarray(d2)), ref_d.reshape(20, k), rtol=2e-5, atol=2e-6)
+    with pytest.raises(ValueError, match="leaf_size"):
+        build_index(pts, 3, kind="partition", leaf_size=0)
+    with pytest.raises(ValueError, match="kind 'kd' is not one of"):
+        build_index(pts, 3, kind="kd")

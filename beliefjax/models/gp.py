@@ -38,7 +38,7 @@ from flax import struct
 
 from beliefjax.models.base import TransitionModel
 from beliefjax.models.common import ModelDims, ModelInputError, Normalizer, as_config, check_batch, row_map
-from beliefjax.models.knn import IndexSpec, NeighborIndex, build_index, knn
+from beliefjax.models.knn import KINDS, IndexSpec, NeighborIndex, build_index, knn
 from beliefjax.types import TransitionBatch
 
 HYPER_MODES = ("global", "anchors")
@@ -54,7 +54,8 @@ class GPConfig:
     """Settings of the local GP and of its hyperparameter fit.
 
     k: neighbours per query; hyper_mode: "global" or "anchors"; num_anchors: anchors for "anchors";
-    neighbor_mode: "particle" or "mean" (see the module docstring); search: "grid" or "brute";
+    neighbor_mode: "particle" or "mean" (see the module docstring); search: "grid" (a k-d partition where
+    the inputs are too clustered for a grid), "partition" or "brute" (``knn.build_index``);
     fit_neighborhoods / fit_steps: random neighbourhoods and Adam steps of the global fit;
     anchor_steps / anchor_learning_rate: Adam steps and step size per anchor (started from the global
     fit, with the noise set to the local spread of the targets); anchor_prior_std: std in log
@@ -99,8 +100,8 @@ class GPConfig:
             raise ModelInputError(f"gp: neighbor_mode = {self.neighbor_mode!r} is not one of {NEIGHBOR_MODES}")
         if self.solver not in SOLVERS:
             raise ModelInputError(f"gp: solver = {self.solver!r} is not one of {SOLVERS}")
-        if self.search not in ("grid", "brute"):
-            raise ModelInputError(f"gp: search = {self.search!r} is not one of ('grid', 'brute')")
+        if self.search not in KINDS:
+            raise ModelInputError(f"gp: search = {self.search!r} is not one of {KINDS}")
         for name in ("k", "num_anchors", "fit_neighborhoods", "chunk", "anchor_chunk", "query_block"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
