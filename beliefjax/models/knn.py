@@ -497,7 +497,7 @@ def _partition_level(spec: IndexSpec, level: int, k: int, index: NeighborIndex, 
     valid = (slot < count[..., None]).reshape(q.shape[0], -1)
     cand = jnp.minimum(cand, index.points.shape[0] - 1)
     d2 = 0
-    for j in range(q.shape[1]):
+    for j in range(q.shape[1]):  # in the bound's order: rounding keeps every distance >= its leaf's bound
         diff = cols[j][cand] - q[:, j, None]
         d2 = d2 + diff * diff
     d2 = jnp.where(valid, d2, jnp.inf)
