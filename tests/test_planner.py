@@ -92,6 +92,27 @@ def test_hundred_iterations_on_growing_tree_compile_once():
     assert compile_count() - before == 1
     assert res2.iterations == 100
 
+    # plan() passes the problem as flat leaves (``_run_flat``, flattened once per plan); the tree it grew
+    # must be the one the plain jitted step (``_run_steps``, the earlier dispatch) grows, bit for bit.
+    from beliefjax.planner import loop
+    from beliefjax.types import Belief
+
+    model, params = _setup(env)
+    cfg = PlannerConfig.preset("robust", particles=32, capacity=777, max_iterations=100, time_limit=60.0,
+                               sync_every=3)
+    goal = loop.planning_goal(env, params, cfg)
+    static, sp = cfg.static(), cfg.step_params(float(goal.radius))
+    problem = loop.make_problem(model, env, params, goal)
+    b0 = start_belief(env, params, cfg, key=jax.random.key(cfg.seed))
+    tree = loop._init_tree(problem, Belief(b0.particles), sp, static=static, env=env, key=jax.random.key(cfg.seed))
+    for _ in range(100):
+        tree = loop._run_steps(tree, problem, sp, static=static, env=env)
+    size = int(tree.size)
+    assert res.tree_size == size and res.expansions == int(tree.stats.expansions)
+    np.testing.assert_array_equal(res.tree_means, np.asarray(tree.nodes.mean)[:size])
+    np.testing.assert_array_equal(res.tree_parents, np.asarray(tree.nodes.parent)[:size])
+    assert res.pruned["dominated"] == int(tree.stats.pruned_dominated)
+
 
 def test_unreachable_goal_returns_unsolved_within_time_limit():
     env = beliefjax.make("point2d", corridors=[])
@@ -218,3 +239,4 @@ def test_bad_dominance_scale_names_the_env():
     model, params = _setup(env)
     with pytest.raises(ValueError, match="env 'point2d': dominance_scale \\(1.0,\\) must be 2"):
         make_problem(model, env, params, env.goal(params))
+

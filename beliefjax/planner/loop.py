@@ -34,10 +34,41 @@ _init_tree = jax.jit(init_tree, static_argnames=("static", "env"))
 _summary = jax.jit(summary)
 
 
+class _Layout:
+    """The pytree structure of a step's ``(problem, step params)``, a static argument of ``_run_flat``
+    hashed by identity: interned per structure (``_layout``), so that a call hashes no model or env
+    metadata and equal structures share one compiled step."""
+
+    __slots__ = ("treedef",)
+
+    def __init__(self, treedef):
+        self.treedef = treedef
+
+
+_LAYOUTS: dict[Any, _Layout] = {}
+
+
+def _layout(treedef) -> _Layout:
+    if treedef not in _LAYOUTS:
+        _LAYOUTS[treedef] = _Layout(treedef)
+    return _LAYOUTS[treedef]
+
+
+def _steps_flat(tree: Tree, leaves: list, *, static, env: Env, layout: _Layout) -> Tree:
+    problem, sp = jax.tree.unflatten(layout.treedef, leaves)
+    return run_steps(tree, problem, sp, static=static, env=env)
+
+
+# What ``plan`` calls: ``run_steps`` with the problem and the step params passed as the flat list of
+# their leaves, flattened once per plan. Flattening them at every call costs milliseconds on the hand
+# (its env params hold the MJX model, about 150 leaves flattened in Python), as much as a step's work.
+_run_flat = jax.jit(_steps_flat, static_argnames=("static", "env", "layout"), donate_argnames=("tree",))
+
+
 def compile_count() -> int:
     """How many versions of the planner step this process has compiled (read from the jitted
-    function's cache: one per distinct static config, env and argument shapes)."""
-    return _run_steps._cache_size()
+    functions' caches: one per distinct static config, env and argument shapes)."""
+    return _run_flat._cache_size() + _run_steps._cache_size()
 
 
 @dataclasses.dataclass
@@ -169,13 +200,17 @@ def plan(model: BeliefModel, env: Env, belief: Belief, config: PlannerConfig, *,
     key = jax.random.key(config.seed) if key is None else key
     static, sp = config.static(), config.step_params(float(goal.radius))
     problem = make_problem(model, env, env_params, goal)
-    run = functools.partial(_run_steps, static=static, env=env)
+    leaves, treedef = jax.tree.flatten((problem, sp))  # once per plan; each call passes the leaves
+    layout = _layout(treedef)
+
+    def run(t: Tree) -> Tree:
+        return _run_flat(t, leaves, static=static, env=env, layout=layout)
     r_reach = float(goal.radius) if reach_radius is None else float(reach_radius)
     reach = Goal(goal.center, jnp.asarray(r_reach, jnp.float32))
 
     # Compile (or fetch from the cache) everything the clocked part calls, on a throwaway tree: the
     # step, the summary, the path gathers of the shortest buckets and the reach fraction.
-    warm = run(_init_tree(problem, Belief(particles), sp, static=static, env=env, key=key), problem, sp)
+    warm = run(_init_tree(problem, Belief(particles), sp, static=static, env=env, key=key))
     _summary(warm).block_until_ready()
     for bucket in _PATH_BUCKETS[:2]:
         jax.block_until_ready(_gather(warm.nodes, jnp.zeros((bucket,), jnp.int32)))
@@ -229,7 +264,7 @@ def plan(model: BeliefModel, env: Env, belief: Belief, config: PlannerConfig, *,
         if now >= deadline or (calls == synced_calls and calls > 0 and now + per_call >= deadline):
             stop_reason = "time_limit"
             break
-        tree = run(tree, problem, sp)
+        tree = run(tree)
         calls += 1
         in_flight = calls - synced_calls
         if in_flight >= config.sync_every or calls == 1 or now + (in_flight + 1) * per_call >= deadline:
