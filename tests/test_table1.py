@@ -58,9 +58,11 @@ def test_table1_tiny_run_outputs_consistent(tmp_path, table1, capsys):
 
 
 def test_table1_deterministic_given_seed(tmp_path, table1):
-    args = ["experiment.algorithms=[standard]", "experiment.trials=1", "+experiment.planner.max_iterations=40"]
+    # 40 iterations end the search (on the tip goal it finds no solution), not the clock: a generous limit.
+    args = ["experiment=table1_smoke", "experiment.time_limit=120", "experiment.rollouts=6",
+            "experiment.algorithms=[standard]", "experiment.trials=1", "+experiment.planner.max_iterations=40"]
     for d in ("a", "b"):
-        assert table1.main(_args(tmp_path / d, *args)) == 0
+        assert table1.main([*args, f"out={tmp_path / d}"]) == 0
     a, b = (json.loads((tmp_path / d / "trials" / "standard" / "trial_000.json").read_text()) for d in ("a", "b"))
     assert a["iterations"] == b["iterations"] and a["tree_size"] == b["tree_size"]
     assert a["path"] == b["path"]
