@@ -61,13 +61,16 @@ def test_acrobot_envs():
     assert {k: v for k, v in dataclasses.asdict(table.config).items()
             if k not in ("max_action_steps", "goal_radius", "goal_metric")} == {
         k: v for k, v in srrt.items() if k not in ("max_action_steps", "goal_radius", "goal_metric")}
-    # Table 1's goal: the reference code's tip test, the tip within 0.1 link lengths of the upright.
-    assert table.config.goal_metric == "tip"
-    # env=acrobot_sparse_rrt plans with the same durations through its planning preset, to the loose
-    # state ball of radius 2 that Table 1 used before.
+    # Table 1's default goal: the state ball of radius 2; env=acrobot_swingup the reference code's tip test,
+    # the tip within 0.1 link lengths of the upright, on the same system with the same planner.
+    assert table.config.goal_metric == "state"
+    swing = env_from_config(_plan("env=acrobot_swingup", "planner=robust")[1])
+    assert swing.config == dataclasses.replace(env_from_config(_plan("env=acrobot", "planner=robust")[1]).config,
+                                               goal_metric="tip")
+    assert _plan("env=acrobot_swingup", "planner=robust")[0] == _plan("env=acrobot", "planner=robust")[0]
+    # env=acrobot_sparse_rrt plans with the same durations and goal through its planning preset.
     pcfg, node, _ = _plan("env=acrobot_sparse_rrt", "planner=robust")
     other = env_from_config(node)
     assert other.name == "acrobot_sparse_rrt" and other.config.goal_metric == "state"
-    assert dataclasses.replace(other.config, goal_metric="tip") == env_from_config(
-        _plan("env=acrobot", "planner=robust")[1]).config
+    assert other.config == env_from_config(_plan("env=acrobot", "planner=robust")[1]).config
     assert pcfg == _plan("env=acrobot", "planner=robust")[0]

@@ -19,4 +19,4 @@ defaults:
   - _self_
 
 # experiments/table1.py adds the package's configs (beliefjax/conf) to Hydra's search path.
-out: runs/table1/${env.name}_${models.kind}
+out: runs/table1/${env.name}_${env.goal_metric}_${models.kind}   # env=acrobot_swingup: the tip goal

@@ -1,6 +1,6 @@
 # The acrobot of Table 1 (docs/acrobot.md, "Table 1"): the sparse_rrt / PRACSYS constants
 # (acrobot_sparse_rrt.yaml; the book acrobot's +-1 N m swing-up found no solution within 60 s here),
-# sampled control durations and the goal Table 1 plans to. The book acrobot (the dataclass defaults,
+# sampled control durations and Table 1's default goal (the state ball; env=acrobot_swingup: the swing-up). The book acrobot (the dataclass defaults,
 # beliefjax.make("acrobot")) is env=acrobot_book. The registry name stays "acrobot", so checkpoints
 # trained on this system stay valid.
 #   python -m beliefjax.plan env=acrobot                 # with its planning preset, conf/planning/acrobot.yaml
@@ -10,5 +10,5 @@ defaults:
   - _self_
 name: acrobot
 max_action_steps: 5         # an action is (torque, duration of 1..5 env steps of 0.2 s)
-goal_metric: tip            # the reference code's goal test: 20 x |tip - upright tip| (unit links) ...
-goal_radius: 2.0            # ... within 2, i.e. the tip within 0.1 link lengths of upright, any velocity
+goal_metric: state          # an angle-wrapped state ball around the upright at rest, of radius 2: it admits
+goal_radius: 2.0            # the arm near horizontal. The reference code's tip goal: env=acrobot_swingup

@@ -1,8 +1,7 @@
 # Planning preset of env=acrobot_sparse_rrt: the acrobot's (acrobot.yaml) with sampled control
-# durations, and the loose goal Table 1 used before the reference goal test: the angle-wrapped state ball
-# of radius 2 around the upright at rest (goal_metric "state"; it admits the arm near horizontal). ROBUST
-# solves it within seconds; env=acrobot (Table 1's system) plans to the reference code's tip goal instead,
-# which no planner here solves within 60 s yet (docs/acrobot.md).
+# durations and env=acrobot's goal: the angle-wrapped state ball of radius 2 around the upright at rest
+# (goal_metric "state"; it admits the arm near horizontal); env=acrobot_swingup plans to the reference
+# code's tip goal, which no planner here solves within 60 s yet (docs/acrobot.md).
 defaults:
   - acrobot@_here_
   - _self_
