@@ -2,7 +2,7 @@
 
     python -m beliefjax.demo                      # point2d: collect, train, plan, roll out, table, figure
     python -m beliefjax.demo env=point2d_authors robust_time_limit=30 out=runs/demo_authors
-    python -m beliefjax.demo env=acrobot          # Table 1's acrobot, the true model: swing-up plans, Fig. 3
+    python -m beliefjax.demo env=acrobot          # Table 1's acrobot, the true model: plans to its goal, Fig. 3
     python -m beliefjax.demo env=hand             # the hand: data, BNN + classifier, plans, native rollouts
 
 On the acrobot and the hand the planners run with the system's planning preset (``conf/planning``,
@@ -130,7 +130,7 @@ def _summary(cfg: DemoConfig, runs, timings: dict[str, float], out: Path, fig_pa
 
 
 def run_acrobot(cfg: DemoConfig) -> dict[str, Any]:
-    """The acrobot of Table 1 with its true (analytic) model: STANDARD and ROBUST swing-up plans with the
+    """The acrobot of Table 1 with its true (analytic) model: STANDARD and ROBUST plans to its goal with the
     acrobot's planning preset, rolled out in the true noisy acrobot; Fig. 3 of the runs."""
     from beliefjax.config import env_from_config
     from beliefjax.pipeline import ModelSpec, build_model

@@ -25,4 +25,4 @@ seed: 0
 time_limit: 60.0               # seconds per plan, on sst.clock
 time_marks: [10, 30, 60]       # the solved rate is also reported at each
 rollouts: 25                   # per solved plan, in the noisy env
-out: runs/sst_peer/${env.name}
+out: runs/sst_peer/${env.name}_${env.goal_metric}
