@@ -81,13 +81,11 @@ def model_spec(mcfg: dict[str, Any]) -> ModelSpec:
                      seed=int(mcfg.get("seed", 0)), check_env=bool(mcfg.get("check_env", True)))
 
 
-def planner_config(node: dict[str, Any], algorithm: str, exp: dict[str, Any], env_name: str) -> PlannerConfig:
-    """The algorithm's planner node with the experiment's time limit and the env's delta."""
-    d = dict(node)
+def planner_config(node: dict[str, Any], algorithm: str, exp: dict[str, Any]) -> PlannerConfig:
+    """The algorithm's planner node with the system's planning preset (``experiment.planner``: K, delta)
+    and the experiment's time limit."""
+    d = {**dict(node), **dict(exp.get("planner") or {})}
     d["time_limit"] = float(exp["time_limit"])
-    deltas = exp.get("delta_by_env") or {}
-    if env_name in deltas:
-        d["delta"] = float(deltas[env_name])
     if d.get("algorithm") != algorithm:
         raise ValueError(f"table2: planners.{algorithm}.algorithm = {d.get('algorithm')!r}, expected {algorithm!r}")
     return from_dict(d)
@@ -146,7 +144,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not (isinstance(exp["trials"], int) and exp["trials"] >= 1):
             raise ValueError(f"table2: experiment.trials = {exp['trials']!r} must be an integer >= 1")
         env = env_from_config(cfg.env)
-        planners = {a: planner_config(c["planners"][a], a, exp, env.name) for a in algorithms}
+        planners = {a: planner_config(c["planners"][a], a, exp) for a in algorithms}
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

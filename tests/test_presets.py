@@ -47,8 +47,8 @@ def test_explicit_overrides_win_over_the_hand_preset():
     assert (p["planner"]["dominance_radius"], p["reach_radius"], p["workspace"]) == (2.0, 5, None)
     _, planners = _table3(["experiment.planner.selection_temperature=1.5"])
     assert {planners[a].selection_temperature for a in planners} == {1.5}
-    point2d = to_container(compose("plan", []))  # a system without a preset keeps the package defaults
-    assert (point2d["planner"]["goal_radius"], point2d["reach_radius"], point2d["workspace"]) == (0.08, 0.1, None)
+    point2d = to_container(compose("plan", ["planner.batch=2"]))
+    assert (point2d["planner"]["batch"], point2d["reach_radius"], point2d["workspace"]) == (2, 0.1, None)
 
 
 def test_collect_defaults_are_the_documented_data():
@@ -91,3 +91,17 @@ def test_demo_presets():
     acro = to_container(compose("demo", ["env=acrobot"]))
     assert (acro["rollouts"], acro["out"]) == (50, "runs/demo_acrobot")
     assert to_container(compose("demo", []))["out"] == "runs/demo"
+
+
+@pytest.mark.parametrize("env", ["point2d", "point2d_authors"])
+def test_plan_cli_resolves_table2s_settings(env):
+    from experiments import table2 as t2
+
+    c = to_container(compose("table2", [f"env={env}", f"hydra.searchpath=[file://{CONF_DIR}]"],
+                             config_dir=REPO / "experiments" / "conf"))
+    for algorithm in c["experiment"]["algorithms"]:
+        table = t2.planner_config(c["planners"][algorithm], algorithm, c["experiment"])
+        p = to_container(compose("plan", [f"env={env}", f"planner={algorithm}"]))
+        assert _drop(from_dict(p["planner"])) == _drop(table)
+        assert p["reach_radius"] == c["experiment"]["reach_radius"] == 0.1
+        assert (table.batch, table.delta, table.goal_radius) == (6, 0.95 if env == "point2d_authors" else 0.99, 0.08)

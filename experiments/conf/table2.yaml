@@ -8,6 +8,7 @@ defaults:
   - planner@planners.standard: standard      # beliefjax/conf/planner, one node per algorithm
   - planner@planners.mean_only: mean_only
   - planner@planners.robust: robust
+  - planning@experiment: ${env}              # beliefjax/conf/planning: the system's preset (K, delta, reach)
   - experiment: table2                       # experiments/conf/experiment
   - _self_
 
@@ -15,9 +16,5 @@ defaults:
 
 out: runs/table2/${env.name}_${models.kind}
 
-# K, the (node, action) pairs every planner expands per step (PlannerConfig.batch; K = 1 is Alg. 2 as
-# written). 6 is the fastest first solution on the 2-core CPU with the learned GP (docs/planner.md).
-planners:
-  standard: {batch: 6}
-  mean_only: {batch: 6}
-  robust: {batch: 6}
+# K (PlannerConfig.batch, 6) and delta (0.99; point2d_authors 0.95) of every planner: the system's
+# planning preset, placed at experiment.planner (experiment.planner.batch=1 runs Alg. 2 as written).
