@@ -250,6 +250,11 @@ def baseline(args, rev: str) -> dict:
     argv = [sys.executable, str(Path(__file__).resolve()), "--json-only", *sys.argv[1:]]
     i = argv.index("--baseline")
     del argv[i:i + 2]
+    if "--overrides" in argv:  # the baseline runs with --baseline-overrides
+        i = argv.index("--overrides")
+        del argv[i:i + 2]
+    if "--baseline-overrides" in argv:
+        argv[argv.index("--baseline-overrides")] = "--overrides"
     env = {**os.environ, "PYTHONPATH": f"{wt}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
     out = subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True)
     if out.returncode:
@@ -289,6 +294,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=2, help="plan runs; the median wall time counts")
     ap.add_argument("--reps", type=int, default=30, help="calls per stage in the profile")
     ap.add_argument("--overrides", default="{}", help='PlannerConfig fields as JSON, e.g. \'{"sync_every": 32}\'')
+    ap.add_argument("--baseline-overrides", default="{}", help="--overrides of the baseline run (default: none)")
     ap.add_argument("--baseline", default=None, help="a git revision whose planner runs as the same-run baseline")
     ap.add_argument("--skip-profile", action="store_true")
     ap.add_argument("--json-only", action="store_true", help=argparse.SUPPRESS)

@@ -191,17 +191,27 @@ def select(tree: Tree, problem: Problem, sp: StepParams, *, batch: int, key: jax
     # mean is nearest to a state drawn uniformly in the bounding box of the tree's means, widened by
     # half its extent on each side; nodes on the frontier of the explored region are drawn most.
     # Separate random numbers (fold_in), so that voronoi = 0 draws exactly as before.
+    # With voronoi = 0 no slot takes it (a uniform is never below 0): the branch that skips the work
+    # returns the draws unchanged, bit for bit. The bounding box and the nearest node are read over
+    # the tree's prefix (``over_prefix``): min, max and argmin over the free slots change nothing.
     k_vor, k_pt = jax.random.split(jax.random.fold_in(key, 1))
     open_ = selectable & ~forced
-    lo = jnp.min(jnp.where(tree.in_tree()[:, None], nd.mean, jnp.inf), axis=0)
-    hi = jnp.max(jnp.where(tree.in_tree()[:, None], nd.mean, -jnp.inf), axis=0)
-    ext = 0.5 * (hi - lo)
-    target = jax.random.uniform(k_pt, (batch, nd.mean.shape[-1]), minval=lo - ext, maxval=hi + ext)
-    d2 = sum((nd.mean[None, :, i] - target[:, i, None]) ** 2 for i in range(nd.mean.shape[-1]))  # (K, C)
-    near = jnp.argmin(jnp.where(open_[None], d2, jnp.inf), axis=1).astype(jnp.int32)
-    use_vor = (jax.random.uniform(k_vor, (batch,)) < sp.voronoi) & jnp.any(open_)
-    drawn = jnp.where(use_vor, near, drawn)
-    drawn_ok = jnp.where(use_vor, open_[near], drawn_ok)
+
+    def voronoi(drawn, drawn_ok):
+        def nearest(p: int):
+            mean, in_tree, op = nd.mean[:p], tree.in_tree()[:p], open_[:p]
+            lo = jnp.min(jnp.where(in_tree[:, None], mean, jnp.inf), axis=0)
+            hi = jnp.max(jnp.where(in_tree[:, None], mean, -jnp.inf), axis=0)
+            ext = 0.5 * (hi - lo)
+            target = jax.random.uniform(k_pt, (batch, mean.shape[-1]), minval=lo - ext, maxval=hi + ext)
+            d2 = sum((mean[None, :, i] - target[:, i, None]) ** 2 for i in range(mean.shape[-1]))  # (K, p)
+            return jnp.argmin(jnp.where(op[None], d2, jnp.inf), axis=1).astype(jnp.int32)
+
+        near = over_prefix(tree, nearest)
+        use_vor = (jax.random.uniform(k_vor, (batch,)) < sp.voronoi) & jnp.any(open_)
+        return jnp.where(use_vor, near, drawn), jnp.where(use_vor, open_[near], drawn_ok)
+
+    drawn, drawn_ok = jax.lax.cond(sp.voronoi > 0, voronoi, lambda d, o: (d, o), drawn, drawn_ok)
 
     cand = jnp.concatenate([tree.last, drawn])
     ok = jnp.concatenate([forced_ok, drawn_ok])
@@ -261,21 +271,27 @@ def candidates(tree: Tree, sel: Selection, problem: Problem, sp: StepParams, *, 
     order = jnp.argsort(~need, stable=True)  # the nodes that need candidates first
     sizes = sorted({min(2**i, batch) for i in range(batch.bit_length() + 1)})
 
-    def generate(size: int, cd: Candidates) -> Candidates:
+    def generate(size: int) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+        """(slots (K,), u (K, A, m), h (K, A), pred (K, A, n)): the first ``size`` rows generated, the
+        rest padding with slot C (dropped by the scatter)."""
+        pad = lambda a: jnp.concatenate([a, jnp.zeros((batch - size,) + a.shape[1:], a.dtype)])  # noqa: E731
         if size == 0:
-            return cd
+            return (jnp.full((batch,), c, jnp.int32),
+                    *(jnp.zeros((batch,) + a.shape[1:], a.dtype) for a in (cand.u, cand.h, cand.pred)))
         nodes = sel.nodes[order[:size]]
         # Keyed by node, so that a node's candidates do not depend on the slot it was drawn in.
         keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(nodes)
         u, h, pred = jax.vmap(lambda p, mu, kk: candidate_actions(problem, p, mu, sp, static=static, env=env,
                                                                   key=kk))(
             tree.nodes.particles[nodes], tree.nodes.mean[nodes], keys)
-        tgt = jnp.where(jnp.arange(size) < n_need, nodes, c)
-        return cd.replace(u=cd.u.at[tgt].set(u, mode="drop"), h=cd.h.at[tgt].set(h, mode="drop"),
-                          pred=cd.pred.at[tgt].set(pred, mode="drop"), ready=cd.ready.at[tgt].set(True, mode="drop"))
+        tgt = jnp.where(jnp.arange(size) < n_need, nodes, c).astype(jnp.int32)
+        return jnp.concatenate([tgt, jnp.full((batch - size,), c, jnp.int32)]), pad(u), pad(h), pad(pred)
 
-    # Only the small candidate arrays pass through the switch, never the particle store.
-    return by_size(n_need, [0] + sizes, generate, cand)
+    # Only the K generated rows leave the switch; the scatter into the (C, A) arrays is outside it, so
+    # that the conditional neither carries nor copies them (nor the particle store).
+    tgt, u, h, pred = by_size(n_need, [0] + sizes, generate)
+    return cand.replace(u=cand.u.at[tgt].set(u, mode="drop"), h=cand.h.at[tgt].set(h, mode="drop"),
+                        pred=cand.pred.at[tgt].set(pred, mode="drop"), ready=cand.ready.at[tgt].set(True, mode="drop"))
 
 
 def skip_predicted_dominated(tree: Tree, cand: Candidates, sel: Selection, sp: StepParams, *,
