@@ -170,12 +170,16 @@ def test_goal_outside_workspace_and_wrong_belief_raise():
 
 @pytest.mark.parametrize("algorithm", ["robust", "mean_only", "standard"])
 def test_planner_yaml_matches_preset(algorithm):
-    from beliefjax.config import compose
+    from omegaconf import OmegaConf
+
+    from beliefjax.config import CONF_DIR, compose
     from beliefjax.planner import from_dict
 
     cfg = from_dict(compose("plan", [f"planner={algorithm}"]).planner)
     # The YAML presets plan to point2d's goal radius 0.08; the Python presets default to the env's.
-    assert cfg == PlannerConfig.preset(algorithm, goal_radius=0.08)
+    # plan also layers point2d's planning preset (conf/planning/point2d.yaml: K = 6) over the planner.
+    system = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "planning" / "point2d.yaml")).get("planner") or {}
+    assert cfg == PlannerConfig.preset(algorithm, goal_radius=0.08, **system)
 
 
 def test_plan_cli(tmp_path, capsys):
