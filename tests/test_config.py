@@ -3,17 +3,20 @@
 import dataclasses
 
 import pytest
+import yaml
 from beliefjax.envs.point2d import Corridor, Point2DConfig
 
 import beliefjax
-from beliefjax.config import build, compose, env_from_config, options
+from beliefjax.config import CONF_DIR, build, compose, env_from_config, options
 from beliefjax.planner import PlannerConfig, from_dict
 
 # Presets that are not a registry entry at its defaults: preset -> (registry name it builds, the factory and
-# overrides it equals). env=acrobot is Table 1's acrobot (the sparse_rrt constants, durations, the reference
-# goal) under the registry name "acrobot"; env=acrobot_book is beliefjax.make("acrobot").
+# overrides it equals). env=acrobot is Table 1's acrobot (the sparse_rrt constants, durations, the state
+# ball of radius 2) under the registry name "acrobot", env=acrobot_swingup the same with the reference
+# code's tip goal; env=acrobot_book is beliefjax.make("acrobot").
 DERIVED_ENVS = {
-    "acrobot": ("acrobot", "acrobot_sparse_rrt", dict(max_action_steps=5, goal_metric="tip", goal_radius=2.0)),
+    "acrobot": ("acrobot", "acrobot_sparse_rrt", dict(max_action_steps=5, goal_metric="state", goal_radius=2.0)),
+    "acrobot_swingup": ("acrobot", "acrobot_sparse_rrt", dict(max_action_steps=5, goal_metric="tip", goal_radius=2.0)),
     "acrobot_book": ("acrobot", "acrobot", {}),
 }
 
@@ -29,7 +32,9 @@ def test_every_env_preset_composes_to_the_factorys_config(name):
 @pytest.mark.parametrize("algorithm", options("planner"))
 def test_every_planner_preset_composes_to_the_python_preset(algorithm):
     cfg = from_dict(compose("plan", [f"planner={algorithm}"]).planner)
-    assert cfg == PlannerConfig.preset(algorithm, goal_radius=0.08)  # the YAML presets plan to point2d's 0.08
+    # the YAML presets plan to point2d's 0.08; the plan CLI adds point2d's planning preset (K) on top
+    system = yaml.safe_load((CONF_DIR / "planning" / "point2d.yaml").read_text())["planner"]
+    assert cfg == PlannerConfig.preset(algorithm, goal_radius=0.08, **system)
 
 
 def test_composed_overrides_are_typed():
