@@ -209,17 +209,16 @@ def run_hand(cfg: DemoConfig) -> dict[str, Any]:
     center = np.asarray(params.goal.center, float)
     records = {}
     for r in runs:
+        tree = np.asarray(r.plan.tree_means)[:, :2]
         rec = dict(goal=0, run=0, solved=bool(r.plan.solved), path=dict(means=r.plan.means.tolist()),
-                   tree=np.asarray(r.plan.tree_means)[:, :2].tolist(),
-                   closest_approach_mm=float(np.min(np.linalg.norm(np.asarray(r.plan.tree_means)[:, :2] - center,
-                                                                   axis=-1))))
+                   tree=tree.tolist(), closest_approach_mm=float(np.min(np.linalg.norm(tree - center, axis=-1))))
         if r.rollout is not None:
             ro = r.rollout
             rec.update(reached_rate=ro.reached_rate, valid_rate=ro.valid_rate,
                        rollouts=dict(states=ro.states[:, :, :2].tolist(), valid=ro.valid.tolist(),
                                      reached=ro.reached.tolist(), failed_step=ro.failed_step.tolist()))
         records[r.algorithm] = [rec]
-    exp = dict(goals=[dict(center=center.tolist(), obstacles="env")], obstacle_sets=dict(env=_circles(env, params)),
+    exp = dict(goals=[dict(center=center.tolist(), obstacles="env")], obstacle_sets=dict(env=_circles(params)),
                obstacle_inflation=1.0, goal_radius=float(c["planner"]["goal_radius"]),
                reach_radius=float(c["reach_radius"]))
     fig_path = out / "demo.png"
@@ -229,7 +228,7 @@ def run_hand(cfg: DemoConfig) -> dict[str, Any]:
                     models=dict(transition=transition, validity=validity, workspace_data=ws["data"]))
 
 
-def _circles(env, params) -> list[list[float]]:
+def _circles(params) -> list[list[float]]:
     from beliefjax.envs.hand.env import obstacle_circles
 
     return np.asarray(obstacle_circles(params), float).reshape(-1, 3).tolist()

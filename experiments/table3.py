@@ -32,7 +32,8 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 import numpy as np
-from beliefjax.envs.hand import grown, obstacles_of, workspace_from_positions
+from beliefjax.envs.hand import obstacles_of
+from beliefjax.envs.hand.workspace import held_workspace
 from omegaconf import OmegaConf
 
 from beliefjax.config import CONF_DIR as PACKAGE_CONF_DIR
@@ -118,7 +119,7 @@ def hand_workspace(data_dir: str, cell: float, min_count: int, grow: int):
 
     batch = data.load(data_dir, env="hand")
     held = np.asarray(batch.x)[~np.asarray(batch.failed), :2]
-    return grown(workspace_from_positions(held, cell=cell, min_count=min_count), grow), held
+    return held_workspace(held, cell, min_count, grow), held
 
 
 def goal_report(center: np.ndarray, held: np.ndarray, radius: float) -> dict[str, Any]:

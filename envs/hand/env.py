@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 from beliefjax.envs.hand import layout as L
 from beliefjax.envs.hand import native
-from beliefjax.envs.hand.workspace import Workspace, grown, workspace_from_positions
+from beliefjax.envs.hand.workspace import Workspace, held_workspace
 from flax import struct
 from mujoco import mjx
 
@@ -534,10 +534,8 @@ class Hand(Env):
 
     def fit_workspace(self, params: HandParams, x: np.ndarray, *, cell: float = 1.0, min_count: int = 2,
                       grow: int = 4) -> HandParams:
-        """The occupancy workspace of the held object positions ``x[:, :2]`` (mm), grown by ``grow``
-        cells (Table 3's settings: goals 1, 3 and 4 lie 1.7-3.3 mm beyond the nearest held position)."""
-        return params.replace(workspace=grown(workspace_from_positions(np.asarray(x)[:, :2], cell=cell,
-                                                                       min_count=min_count), grow))
+        """``params`` with the workspace of the held object positions ``x[:, :2]`` (mm): ``held_workspace``."""
+        return params.replace(workspace=held_workspace(np.asarray(x)[:, :2], cell, min_count, grow))
 
     def rollouts_native(self, params: HandParams, actions: np.ndarray, num: int, seed: int,
                         sim: native.NativeSim | None = None) -> dict[str, np.ndarray]:

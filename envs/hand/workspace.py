@@ -76,3 +76,10 @@ def grown(ws: Workspace, cells: int) -> Workspace:
     mask = np.pad(np.asarray(ws.mask), cells)
     mask = ndimage.binary_dilation(mask, iterations=int(cells))
     return Workspace(origin=ws.origin - ws.cell * cells, cell=ws.cell, mask=jnp.asarray(mask))
+
+
+def held_workspace(xy: np.ndarray, cell: float = 1.0, min_count: int = 2, grow: int = 4) -> Workspace:
+    """The planner's workspace of held object positions ``xy`` (N, 2) in mm: their occupancy grid
+    grown by ``grow`` cells (Table 3's settings: goals 1, 3 and 4 lie 1.7-3.3 mm beyond the nearest
+    held position). ``Hand.fit_workspace``, the plan CLI and the experiments all use this rule."""
+    return grown(workspace_from_positions(xy, cell=cell, min_count=min_count), grow)
