@@ -70,7 +70,16 @@ def setup(args):
     params = env.default_params()
     (g, center, circles), = goal_list(exp)
     ws = exp["workspace"]
-    workspace, _ = hand_workspace(c["models"]["data"], float(ws["cell"]), int(ws["min_count"]), int(ws.get("grow", 0)))
+    if args.held_positions:  # the dataset's held positions saved by --save-held-positions (a machine without the data)
+        from beliefjax.envs.hand.workspace import held_workspace
+
+        workspace = held_workspace(np.load(args.held_positions)["xy"], float(ws["cell"]), int(ws["min_count"]),
+                                   int(ws.get("grow", 0)))
+    else:
+        workspace, held = hand_workspace(c["models"]["data"], float(ws["cell"]), int(ws["min_count"]),
+                                         int(ws.get("grow", 0)))
+        if args.save_held_positions:
+            np.savez_compressed(args.save_held_positions, xy=held.astype(np.float32))
     model, _ = build_model(model_spec(c["models"]), env, params, progress=False)
     plan_params, _ = trial_params(env, params, center, circles, exp, workspace)
     pc = planner_config(c["planners"]["robust"], "robust", exp)
@@ -297,6 +306,9 @@ def main(argv=None) -> int:
     ap.add_argument("--baseline-overrides", default="{}", help="--overrides of the baseline run (default: none)")
     ap.add_argument("--baseline", default=None, help="a git revision whose planner runs as the same-run baseline")
     ap.add_argument("--skip-profile", action="store_true")
+    ap.add_argument("--held-positions", default=None, help="an .npz of held positions (key xy) for the workspace "
+                    "instead of the data directory (written by --save-held-positions)")
+    ap.add_argument("--save-held-positions", default=None, help="write the data's held positions to this .npz")
     ap.add_argument("--json-only", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if not args.json_only:
