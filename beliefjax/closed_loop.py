@@ -199,7 +199,7 @@ def run(model: BeliefModel, env: Env, config: PlannerConfig, loop: ClosedLoopCon
                 plans.append(dict(step=t, solved=bool(res.solved), time=round(res.wall_time, 3),
                                   actions=int(len(res.actions)), stop_reason=res.stop_reason))
             if res is not None and res.solved and len(res.actions):
-                queue = [np.asarray(a) for a in res.actions]
+                queue = [np.asarray(a) for a in res.step_actions]
             elif not plans[:-1]:
                 outcome = "unsolved"
                 break

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import time
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -45,6 +46,8 @@ class ModelSpec:
     validity: str = ANALYTIC
     neighbor_mode: str | None = None      # for a local GP: neighbours at the belief mean or per particle
     gp_solver: str | None = None          # for a local GP: its per-query solver, "cholesky" or "blocked"
+    sampling: str | None = None           # for a BNN or ensemble: "step" or "trajectory" (models.bnn)
+    noise_scale: float | None = None      # for a BNN or ensemble: a factor on the sd of the noise particles draw
     num_moment_samples: int = 256         # the analytic transition model's draws behind its predictive mean
     data: str | None = None               # the dataset to fit on (when fitting and no batch is given)
     transitions: int | None = None        # fit on the first this many transitions (None: all)
@@ -117,6 +120,7 @@ def build_model(spec: ModelSpec, env: Env, params: Any = None, *, batch: Transit
         tm = tm.with_neighbor_mode(spec.neighbor_mode)
     if spec.gp_solver and isinstance(tm, models.LocalGP):
         tm = tm.with_solver(spec.gp_solver)
+    tm, tp = _network_sampling(spec, tm, tp)
     if spec.validity == ANALYTIC:
         vm, vp = models.EnvValidityModel(env), params
     elif spec.validity == FIT_CLASSIFIER:
@@ -130,6 +134,26 @@ def build_model(spec: ModelSpec, env: Env, params: Any = None, *, batch: Transit
     model = BeliefModel(tm, vm, tp, vp)
     check_model(model, env, params)
     return model, info
+
+
+def _network_sampling(spec: ModelSpec, tm, tp):
+    """The spec's ``sampling`` and ``noise_scale`` applied to a network model (an error for another)."""
+    from beliefjax import models
+
+    if spec.sampling is None and spec.noise_scale is None:
+        return tm, tp
+    if not isinstance(tm, (models.DropoutBNN, models.EnsembleBNN)):
+        raise ModelInputError(f"model spec: sampling={spec.sampling!r} / noise_scale={spec.noise_scale!r} apply to "
+                              f"a BNN or an ensemble, not to a {type(tm).__name__}")
+    if spec.sampling is not None:
+        tm = tm.with_sampling(spec.sampling)
+    if spec.noise_scale is not None:
+        f = float(spec.noise_scale)
+        if not f >= 0.0:
+            raise ModelInputError(f"model spec: noise_scale = {spec.noise_scale!r} must be a number >= 0")
+        extra = jax.numpy.full((tm.n,), 2.0 * math.log(f) if f > 0 else -math.inf, tp.log_var_scale.dtype)
+        tp = tp.replace(sample_log_scale=extra if tp.sample_log_scale is None else tp.sample_log_scale + extra)
+    return tm, tp
 
 
 def check_model(model: BeliefModel, env: Env, params: Any = None) -> None:
@@ -166,7 +190,7 @@ def plan_and_rollout(model: BeliefModel, env: Env, config: PlannerConfig, *, par
     k_b, k_r = jax.random.split(jax.random.key(config.seed))
     res = plan(model, env, start_belief(env, params, config, key=k_b), config, env_params=params,
                reach_radius=reach_radius, progress=progress)
-    ro = rollout(env, res.actions, key=k_r, num_rollouts=rollouts, reach_radius=reach_radius,
+    ro = rollout(env, res.step_actions, key=k_r, num_rollouts=rollouts, reach_radius=reach_radius,
                  params=params) if res.solved else None
     return PlanRollout(res, ro)
 

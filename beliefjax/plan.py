@@ -82,7 +82,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = Path(c["out"])
         out.parent.mkdir(parents=True, exist_ok=True)
         doc = dict(config=c, plan=stats, rollout=ro.stats() if ro else None,
-                   path=dict(actions=res.actions.tolist(), means=res.means.tolist()))
+                   path=dict(actions=res.actions.tolist(), repeats=res.repeats.tolist(), means=res.means.tolist()))
         out.write_text(json.dumps(jsonable(doc), indent=2))
         print(f"wrote {out}")
     return 0

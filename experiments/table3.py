@@ -77,8 +77,14 @@ TRIAL_FIELDS = ("algorithm", "goal", "run", "seed", "goal_x", "goal_y", "solved"
 
 
 # --------------------------------------------------------------------------------------------------
-def model_spec(mcfg: dict[str, Any]) -> ModelSpec:
-    """The ``models`` node as a pipeline spec: transition model and classifier from checkpoints."""
+SIMULATOR = "simulator"  # models.kind of the control: the hand's own physics (envs/hand/simulator.py)
+
+
+def model_spec(mcfg: dict[str, Any]) -> ModelSpec | None:
+    """The ``models`` node as a pipeline spec: transition model and classifier from checkpoints (None
+    for ``kind: simulator``, the hand's own physics)."""
+    if mcfg.get("kind") == SIMULATOR:
+        return None
     for k in ("checkpoint", "classifier_checkpoint"):
         if not mcfg.get(k) or not Path(mcfg[k]).is_file():
             raise ValueError(f"table3: models.{k} = {mcfg.get(k)!r} is not a file (python -m beliefjax.train ...; "
@@ -150,7 +156,7 @@ def run_trial(model, env, plan_params, true_params, cfg: PlannerConfig, g: int, 
     ro_stats = None
     rec_rollouts = None
     if res.solved:
-        r = env.rollouts_native(true_params, res.actions, int(exp["rollouts"]), seed)
+        r = env.rollouts_native(true_params, res.step_actions, int(exp["rollouts"]), seed)
         valid = r["alive"][:, -1]
         dist = np.linalg.norm(r["x"][:, -1, :2] - center, axis=-1)
         reached = valid & (dist <= float(exp["reach_radius"]))
@@ -179,6 +185,7 @@ def run_trial(model, env, plan_params, true_params, cfg: PlannerConfig, g: int, 
     step = max(1, len(res.tree_means) // 2000)
     rec["tree"] = np.round(res.tree_means[::step, :2], 2).tolist()  # where the search went (up to ~2,000 means)
     rec["path"] = dict(means=np.round(res.means, 4).tolist(), actions=res.actions.tolist(),
+                       repeats=res.repeats.tolist(),
                        p_valid=res.p_valid.tolist(), p_success=res.p_success.tolist())
     if rec_rollouts is not None:
         rec["rollouts"] = rec_rollouts
@@ -268,7 +275,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ws_cfg = exp["workspace"]
     workspace, held = hand_workspace(c["models"]["data"], float(ws_cfg["cell"]), int(ws_cfg["min_count"]),
                                      int(ws_cfg.get("grow", 0)))
-    model, model_info = build_model(spec, env, params, progress=progress)
+    if spec is None:  # the control: the planner steps the hand's physics (a SimulatedHand's particles)
+        from beliefjax.envs.hand.simulator import simulator_model
+
+        env, model = simulator_model(env, params)
+        params = env.default_params()
+        model_info = dict(model="native MuJoCo (envs/hand/simulator.py)", state_dim=env.state_dim)
+    else:
+        model, model_info = build_model(spec, env, params, progress=progress)
     reports = {g + 1: goal_report(center, held, float(exp["goal_radius"])) for g, center, _ in goals}
     write_json(out / "model_info.json", jsonable(dict(kind=c["models"]["kind"], **model_info,
                                                       workspace_area_mm2=workspace.area, goals=reports)))

@@ -190,3 +190,74 @@ def test_horizon_scale_recovers_a_known_noise_factor():
         fit_horizon_scale(model, params, b, 11, key=jax.random.key(5))
     with pytest.raises(ModelInputError, match="horizon = -1"):
         fit_bnn(batch, dict(horizon=-1), key=jax.random.key(0), progress=False)
+
+
+def _noiseless(params):
+    """The params with the sampled noise switched off (sd factor 0), so a sample is the network's mean."""
+    return params.replace(sample_log_scale=jnp.full(params.log_var_scale.shape, -jnp.inf))
+
+
+def test_trajectory_sampling_keeps_a_mask_per_particle(dropout_model):
+    """sampling="trajectory": particle i's dropout mask does not change with the step's key (PETS), and
+    differs between particles; "step" draws a new mask per key; "mean" uses no mask at all."""
+    model, params, _ = dropout_model
+    quiet = _noiseless(params)
+    x, u = jnp.array([0.3, -0.2]), jnp.array([1.0, 0.0])
+    k1, k2 = jax.random.key(5), jax.random.key(6)
+    traj = model.with_sampling("trajectory")
+    a, b = (traj.sample_next(quiet, x, u, key=k, particle=3) for k in (k1, k2))
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, traj.sample_next(quiet, x, u, key=k1, particle=4))
+    step = model.with_sampling("step")
+    assert not np.allclose(step.sample_next(quiet, x, u, key=k1, particle=3),
+                           step.sample_next(quiet, x, u, key=k2, particle=3))
+    mean = model.with_sampling("mean")
+    z = params.norm.inputs(x, u)
+    mu, _ = model.head(params.net, z, None)
+    np.testing.assert_allclose(mean.sample_next(quiet, x, u, key=k1), params.norm.next_state(x, mu, mu * 0)[0],
+                               rtol=1e-6)
+    # the particle axis: trajectory masks are the per-particle ones of sample_next
+    xs = jnp.tile(x, (6, 1))
+    out = traj.sample_particles(quiet, xs, u, key=k2)
+    np.testing.assert_allclose(out[3], a, rtol=1e-6)
+    with pytest.raises(ModelInputError, match="sampling = 'sometimes'"):
+        model.with_sampling("sometimes")
+
+
+def test_ensemble_step_sampling_draws_members(ensemble_model):
+    """The ensemble's default keeps member i mod E; "step" takes a random member per particle and step,
+    and "mean" the members' mean."""
+    model, params, _ = ensemble_model
+    quiet = _noiseless(params)
+    x, u = jnp.array([0.1, 0.4]), jnp.array([0.0, -1.0])
+    z = params.norm.inputs(x, u)
+    mus, _ = model.member_heads(params, z)
+    members = np.stack([np.asarray(params.norm.next_state(x, m, m * 0)[0]) for m in mus])  # (E, n)
+    xs = jnp.tile(x, (40, 1))
+    traj = np.asarray(model.sample_particles(quiet, xs, u, key=jax.random.key(0)))
+    np.testing.assert_allclose(traj, members[np.arange(40) % model.members], rtol=1e-5, atol=1e-6)
+    step = model.with_sampling("step")
+    picks = [np.argmin(np.abs(members - row).sum(1)) for row in np.asarray(step.sample_particles(quiet, xs, u,
+                                                                                                 key=jax.random.key(1)))]
+    assert set(picks) == set(range(model.members)) and picks != list(np.arange(40) % model.members)
+    mean = model.with_sampling("mean")
+    np.testing.assert_allclose(mean.sample_particles(quiet, xs, u, key=jax.random.key(2))[0],
+                               params.norm.next_state(x, mus.mean(0), mus[0] * 0)[0], rtol=1e-5)
+
+
+def test_model_spec_sets_sampling_and_noise_scale(dropout_model, tmp_path):
+    from beliefjax.envs.point2d import Point2D
+
+    from beliefjax.pipeline import ModelSpec, build_model
+
+    model, params, _ = dropout_model
+    save(tmp_path / "bnn.msgpack", model, params)
+    env = Point2D()
+    spec = ModelSpec(transition=str(tmp_path / "bnn.msgpack"), sampling="trajectory", noise_scale=0.5)
+    bm, _ = build_model(spec, env)
+    assert bm.transition.sampling == "trajectory"
+    np.testing.assert_allclose(bm.transition_params.sample_log_scale, 2 * np.log(0.5), rtol=1e-6)
+    with pytest.raises(ModelInputError, match="noise_scale = -1"):
+        build_model(ModelSpec(transition=str(tmp_path / "bnn.msgpack"), noise_scale=-1), env)
+    with pytest.raises(ModelInputError, match="apply to a BNN or an ensemble, not to a EnvTransitionModel"):
+        build_model(ModelSpec(sampling="trajectory"), env)

@@ -146,7 +146,8 @@ def test_standard_and_mean_only_are_configurations():
     (dict(kappa=1.01), "kappa"), (dict(particles=0), "particles"), (dict(capacity=1), "capacity"),
     (dict(time_limit=0), "time_limit"), (dict(algorithm="fast"), "algorithm"), (dict(batch=0), "batch"),
     (dict(selection_voronoi=1.5), "selection_voronoi"), (dict(selection_cost_weight=-1.0), "selection_cost_weight"),
-    (dict(candidate_means="exact"), "candidate_means"),
+    (dict(candidate_means="exact"), "candidate_means"), (dict(action_repeats=[]), "action_repeats"),
+    (dict(action_repeats=[1, 0]), "action_repeats"), (dict(action_repeats=[2, 2]), "action_repeats"),
 ])
 def test_bad_configs_raise(bad, match):
     with pytest.raises(ValueError, match=match):
@@ -244,3 +245,26 @@ def test_bad_dominance_scale_names_the_env():
     with pytest.raises(ValueError, match="env 'point2d': dominance_scale \\(1.0,\\) must be 2"):
         make_problem(model, env, params, env.goal(params))
 
+
+
+def test_macro_actions_hold_each_action_for_its_repeats():
+    """action_repeats: each edge holds its action for one of the repeat counts. The executed plan
+    (step_actions) reaches the goal; STANDARD's deterministic edges equal that many model steps."""
+    env = beliefjax.make("point2d", corridors=[])
+    res, cfg, params = _plan(env, "standard", stop_at_first_solution=True, action_repeats=[1, 4])
+    assert res.solved and set(res.repeats.tolist()) <= {1, 4} and 4 in res.repeats.tolist()
+    assert len(res.step_actions) == res.repeats.sum() == res.stats()["num_actions"]
+    assert res.stats()["num_edges"] == len(res.actions) < len(res.step_actions)
+    model, _ = _setup(env)
+    x = res.means[0]
+    for t, (u, r) in enumerate(zip(res.actions, res.repeats)):  # each edge = r steps of the model's mean
+        for _ in range(r):
+            x = np.asarray(model.transition.predict(params, jnp.asarray(x), jnp.asarray(u))[0])
+        np.testing.assert_allclose(x, res.means[t + 1], atol=1e-5)
+    ro = rollout(env, res.step_actions, key=jax.random.key(1), num_rollouts=50, reach_radius=0.1)
+    assert ro.valid_rate == 1.0 and ro.reached_rate > 0.9
+    # the cost is the means' path length summed step by step; a held action moves the noise-free point in
+    # a straight line, so it equals the sum of the edges' chords
+    assert res.cost == pytest.approx(np.sum(np.linalg.norm(np.diff(res.means, axis=0), axis=1)), abs=1e-4)
+    robust, _, _ = _plan(env, stop_at_first_solution=True, action_repeats=[1, 4])
+    assert robust.solved and len(robust.step_actions) == robust.repeats.sum()

@@ -4,9 +4,17 @@ Both are ReLU MLPs (default 2 x 200) on normalised inputs (x, u) predicting the 
 change with a heteroscedastic Gaussian head (mean and log-variance, the log-variance softly bounded),
 trained by Gaussian negative log likelihood with optax.
 
-- ``DropoutBNN``: dropout stays on at prediction; every particle draws a fresh mask from its key.
+- ``DropoutBNN``: dropout stays on at prediction. ``sampling="step"`` (the default): every particle
+  draws a fresh mask at every step; ``"trajectory"``: particle i keeps one mask for the whole plan
+  (PETS's trajectory sampling), so that a particle is one sampled network rather than a fresh one per step;
+  ``"mean"``: no mask (the network's deterministic weight-scaled output), only the noise head's noise.
 - ``EnsembleBNN``: E members stored as stacked parameters (leading member axis) and trained in one
-  vmapped step; particle i uses member i mod E (trajectory sampling, as PETS does).
+  vmapped step; ``sampling="trajectory"`` (the default): particle i uses member i mod E throughout
+  (PETS); ``"step"``: a member drawn afresh per particle and step; ``"mean"``: the members' mean with
+  the noise of their mean variance.
+
+Multi-step beliefs of the two sampling schemes are measured against the true hand by
+``experiments/hand/belief_spread.py`` (docs/hand.md); ``with_sampling`` switches a loaded model.
 
 ``predict`` returns the total predictive moments of the mixture over masks or members:
 mean = E[mu], var = E[sigma^2] + Var[mu].
@@ -29,6 +37,8 @@ from beliefjax.models.training import fit as train_fit
 from beliefjax.types import TransitionBatch
 
 MIN_LOGVAR, MAX_LOGVAR = -16.0, 3.0
+SAMPLING = ("step", "trajectory", "mean")
+TRAJECTORY_MASK_SEED = 0x7A5  # particle i's fixed dropout mask under sampling="trajectory": fold_in(key(seed), i)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,6 +125,13 @@ class _NetModel(ModelDims, TransitionModel):
         d["hidden"] = list(self.hidden)
         return d
 
+    def with_sampling(self, sampling: str):
+        """This model with particle sampling ``"step"`` (a fresh dropout mask or ensemble member per
+        particle and step) or ``"trajectory"`` (one per particle for the whole plan)."""
+        if sampling not in SAMPLING:
+            raise ModelInputError(f"{self.model_type}: sampling = {sampling!r} is not one of {SAMPLING}")
+        return dataclasses.replace(self, sampling=sampling)
+
     @classmethod
     def from_static_config(cls, d: dict[str, Any]):
         d = dict(d)
@@ -132,6 +149,7 @@ class DropoutBNN(_NetModel):
     hidden: tuple[int, ...] = (200, 200)
     dropout: float = 0.05
     num_moment_samples: int = 64
+    sampling: str = "step"
 
     model_type: ClassVar[str] = "bnn"
 
@@ -147,6 +165,10 @@ class DropoutBNN(_NetModel):
 
     def sample_next(self, params: BNNParams, x, u, *, key, particle=0):
         k_mask, k_noise = jax.random.split(key)
+        if self.sampling == "trajectory":
+            k_mask = jax.random.fold_in(jax.random.key(TRAJECTORY_MASK_SEED), jnp.asarray(particle, jnp.uint32))
+        elif self.sampling == "mean":
+            k_mask = None
         mu, lv = self.head(params.net, params.norm.inputs(x, u), k_mask)
         lv = params.sample_logvar(lv)
         delta = mu + jnp.exp(0.5 * lv) * jax.random.normal(k_noise, mu.shape, mu.dtype)
@@ -159,6 +181,7 @@ class EnsembleBNN(_NetModel):
     m: int
     hidden: tuple[int, ...] = (200, 200)
     members: int = 5
+    sampling: str = "trajectory"
 
     model_type: ClassVar[str] = "ensemble"
 
@@ -174,7 +197,16 @@ class EnsembleBNN(_NetModel):
         return params.norm.next_state(x, mean, var)
 
     def sample_next(self, params: BNNParams, x, u, *, key, particle=0):
-        member = jnp.asarray(particle) % self.members
+        if self.sampling == "mean":
+            mu, lv = jax.vmap(lambda p: self.head(p, params.norm.inputs(x, u), None))(params.net)
+            mu, lv = jnp.mean(mu, 0), params.sample_logvar(jnp.log(jnp.mean(jnp.exp(lv), 0)))
+            delta = mu + jnp.exp(0.5 * lv) * jax.random.normal(key, mu.shape, mu.dtype)
+            return params.norm.next_state(x, delta, jnp.zeros_like(delta))[0]
+        if self.sampling == "step":
+            key, k_member = jax.random.split(key)
+            member = jax.random.randint(k_member, (), 0, self.members)
+        else:
+            member = jnp.asarray(particle) % self.members
         net = jax.tree.map(lambda a: a[member], params.net)
         mu, lv = self.head(net, params.norm.inputs(x, u), None)
         lv = params.sample_logvar(lv)
@@ -183,8 +215,19 @@ class EnsembleBNN(_NetModel):
 
     def sample_particles(self, params: BNNParams, particles: jax.Array, u: jax.Array, *, key: jax.Array):
         """Particle i through member i mod E, without copying member weights per particle: the
-        particles are grouped by member and each member runs once on its group."""
+        particles are grouped by member and each member runs once on its group. (``sampling="step"``:
+        every member on every particle, one member's output taken per particle at random.)"""
         m_count, e = particles.shape[0], self.members
+        if self.sampling == "mean":
+            return super().sample_particles(params, particles, u, key=key)
+        if self.sampling == "step":
+            k_noise, k_member = jax.random.split(key)
+            z = params.norm.inputs(particles, jnp.broadcast_to(u, particles.shape[:-1] + u.shape[-1:]))
+            mu, lv = jax.vmap(lambda p: self.head(p, z, None))(params.net)  # (E, M, n)
+            pick = jax.random.randint(k_member, (m_count,), 0, e)
+            mu, lv = mu[pick, jnp.arange(m_count)], params.sample_logvar(lv[pick, jnp.arange(m_count)])
+            delta = mu + jnp.exp(0.5 * lv) * jax.random.normal(k_noise, mu.shape, mu.dtype)
+            return params.norm.next_state(particles, delta, jnp.zeros_like(delta))[0]
         groups = -(-m_count // e)
         pad = groups * e - m_count
         xs = jnp.concatenate([particles, jnp.broadcast_to(particles[:1], (pad, self.n))]) if pad else particles

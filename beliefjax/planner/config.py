@@ -59,6 +59,8 @@ class PlannerConfig:
     iterations_per_call: int = _static(1)  # steps run inside one compiled call (a lax.fori_loop)
     sync_every: int = 8  # compiled calls between host checks of (solved, best cost)
     num_candidates: int = _static(8)  # candidate actions per node for a continuous action space
+    action_repeats: tuple[int, ...] = _static((1,))  # macro-actions: every candidate action held for each of these
+    # numbers of steps (one tree edge; Alg. 1 applied that many times); (1,): one step per edge, as the paper
     candidate_means: str = _static("guide")  # predicted child means that order candidates: "guide" (the
     # model's cheap guide_mean) or "model" (its predictive mean); propagation always uses the model
     dominance_radius: float = _device(0.05)  # prune nodes dominated within this radius (0: off); see search.py
@@ -91,6 +93,12 @@ class PlannerConfig:
             v = getattr(self, f)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 bad(f, "must be an integer >= 1")
+        reps = self.action_repeats
+        if isinstance(reps, (list, tuple)):
+            object.__setattr__(self, "action_repeats", reps := tuple(reps))
+        if not (isinstance(reps, tuple) and reps and all(isinstance(r, int) and not isinstance(r, bool) and r >= 1
+                                                         for r in reps) and len(set(reps)) == len(reps)):
+            bad("action_repeats", "must be a non-empty list of distinct integers >= 1 (steps an action is held)")
         if self.candidate_means not in CANDIDATE_MEANS:
             bad("candidate_means", f"is not one of {CANDIDATE_MEANS}")
         if self.capacity < 2:

@@ -75,7 +75,9 @@ def compile_count() -> int:
 class PlanResult:
     """What ``plan`` returns, as host (numpy) data. T = number of actions of the best path.
 
-    actions (T, m); means (T + 1, n), particles (T + 1, M, n), p_valid / p_success / goal_fraction
+    actions (T, m), each held for repeats (T,) steps (all 1 unless ``action_repeats`` makes macro-actions;
+    ``step_actions`` is the sequence to execute, one row per step); means (T + 1, n), particles
+    (T + 1, M, n), p_valid / p_success / goal_fraction
     (T + 1,) of the path's nodes (bottleneck values); p_path (T + 1,) the product of the per-step
     survival fractions up to each node (the predicted probability that an execution stays valid);
     solutions: every improvement as ``{time, iteration, cost}``; times in seconds from the start of
@@ -86,6 +88,7 @@ class PlanResult:
 
     solved: bool
     actions: np.ndarray
+    repeats: np.ndarray
     means: np.ndarray
     particles: np.ndarray
     p_valid: np.ndarray
@@ -119,10 +122,16 @@ class PlanResult:
     def first_solution_cost(self) -> float | None:
         return self.solutions[0]["cost"] if self.solutions else None
 
+    @property
+    def step_actions(self) -> np.ndarray:
+        """(sum of repeats, m): the plan as executed, each edge's action repeated for its steps."""
+        return np.repeat(self.actions, self.repeats, axis=0)
+
     def stats(self) -> dict[str, Any]:
-        """The scalar statistics, JSON-ready."""
+        """The scalar statistics, JSON-ready (``num_actions``: steps executed; ``num_edges``: tree edges)."""
         return dict(
-            solved=self.solved, path_length=self.cost if self.solved else None, num_actions=len(self.actions),
+            solved=self.solved, path_length=self.cost if self.solved else None,
+            num_actions=int(np.sum(self.repeats)), num_edges=len(self.actions),
             initial_solution_time=self.first_solution_time, final_solution_time=self.final_solution_time,
             initial_path_length=self.first_solution_cost, final_path_length=self.cost if self.solved else None,
             solutions=self.solutions, iterations=self.iterations, expansions=self.expansions,
@@ -316,7 +325,7 @@ def _result(tree: Tree, s: np.ndarray, solutions, config: PlannerConfig, compile
         idx[: len(path)] = path
         rows = jax.device_get(_gather(nd, jnp.asarray(idx)))
         get = lambda a: np.asarray(a)[: len(path)]  # noqa: E731
-        actions = get(rows.action)[1:]
+        actions, repeats = get(rows.action)[1:], get(rows.repeat)[1:].astype(np.int64)
         means, particles = get(rows.mean), get(rows.particles)
         p_valid, p_success, frac, p_path = (get(rows.p_valid), get(rows.p_success), get(rows.goal_fraction),
                                             get(rows.p_path))
@@ -324,11 +333,12 @@ def _result(tree: Tree, s: np.ndarray, solutions, config: PlannerConfig, compile
     else:
         n, mp = nd.mean.shape[-1], nd.particles.shape[1]
         actions, means, particles = np.zeros((0, m)), np.zeros((0, n)), np.zeros((0, mp, n))
+        repeats = np.zeros((0,), np.int64)
         p_valid = p_success = frac = p_path = np.zeros((0,))
         cost = float("nan")
     count = lambda a: int(np.asarray(a))  # noqa: E731
     return PlanResult(
-        solved=bool(path), actions=actions, means=means, particles=particles, p_valid=p_valid,
+        solved=bool(path), actions=actions, repeats=repeats, means=means, particles=particles, p_valid=p_valid,
         p_success=p_success, goal_fraction=frac, p_path=p_path, cost=cost, solutions=solutions,
         iterations=count(st.iteration), expansions=count(st.expansions),
         tree_size=size, wall_time=float("nan"), compile_time=compile_time, stop_reason=stop_reason,

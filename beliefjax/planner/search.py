@@ -126,7 +126,8 @@ def dominance(a: Footprint, b: Footprint, radius: jax.Array, scale: tuple[float,
 
 
 def num_candidates(space: ActionSpace, static: StepStatic) -> int:
-    return space.num_actions if space.discrete else static.num_candidates
+    """A (node's candidates): the base actions times the number of ``action_repeats``."""
+    return (space.num_actions if space.discrete else static.num_candidates) * len(static.action_repeats)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -141,7 +142,8 @@ def init_tree(problem: Problem, belief: Belief, sp: StepParams, *, static: StepS
     root_goal = frac0 >= sp.kappa
     one = jnp.ones((1,), jnp.float32)
     root = Nodes(particles=belief.particles[None], mean=mean0[None], parent=jnp.full((1,), -1, jnp.int32),
-                 action=jnp.zeros((1, problem.space.dim), jnp.float32), depth=jnp.zeros((1,), jnp.int32),
+                 action=jnp.zeros((1, problem.space.dim), jnp.float32), repeat=jnp.zeros((1,), jnp.int32),
+                 depth=jnp.zeros((1,), jnp.int32),
                  cost=jnp.zeros((1,), jnp.float32), h=heuristic(env, problem, mean0[None]),
                  dist=goal_dist(env, problem, mean0[None]), p_valid=one, p_success=one, p_path=one,
                  goal_fraction=frac0[None], is_goal=root_goal[None], spread=spread(belief.particles, g)[None],
@@ -223,8 +225,9 @@ def select(tree: Tree, problem: Problem, sp: StepParams, *, batch: int, key: jax
 
 
 def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, sp: StepParams, *,
-                      static: StepStatic, env: Env, key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """GenerateCandidateActions(b, delta) for one node: ``(U (A, m), h (A,), predicted means (A, n))``.
+                      static: StepStatic, env: Env, key: jax.Array
+                      ) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+    """GenerateCandidateActions(b, delta) for one node: ``(U (A, m), reps (A,), h (A,), predicted means (A, n))``.
 
     U is the discrete action set, or ``num_candidates`` actions drawn by ``env.sample_action`` (by
     default uniform in the box). Each candidate is scored by the heuristic of its predicted next
@@ -234,6 +237,10 @@ def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, s
     With ``filter_candidates``, actions whose expected p_valid (the mean classifier probability over
     ``filter_particles`` of the particles) is below delta get an infinite score: their child would be
     pruned by line 17 anyway, and propagating it is the expensive part.
+
+    Macro-actions (``action_repeats`` R > (1,)): every base action is a candidate once per repeat count r,
+    predicted by ``r`` guide steps from the mean, its expected p_valid taken as the one-step value to the
+    power r. A = base actions x len(R), ordered action-major.
     """
     space, model = problem.space, problem.model
     if space.discrete:
@@ -243,18 +250,36 @@ def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, s
             jax.random.split(key, static.num_candidates))
     tm, tp = model.transition, model.transition_params
     if static.candidate_means == "guide":
-        pred = jax.vmap(lambda ui: tm.guide_mean(tp, mean, ui))(u)
+        one = lambda x, ui: tm.guide_mean(tp, x, ui)  # noqa: E731
     else:
-        pred = jax.vmap(lambda ui: tm.predict(tp, mean, ui)[0])(u)
+        one = lambda x, ui: tm.predict(tp, x, ui)[0]  # noqa: E731
+    repeats = static.action_repeats
+    if repeats == (1,):
+        pred = jax.vmap(lambda ui: one(mean, ui))(u)
+        reps = jnp.ones((u.shape[0],), jnp.int32)
+    else:
+        r_max, at = max(repeats), jnp.asarray([r - 1 for r in repeats])
+
+        def roll(ui):  # the guide's means after 1..r_max steps of ui, taken at each repeat count (R, n)
+            return jax.lax.scan(lambda x, _: (one(x, ui), one(x, ui)), mean, None, length=r_max)[1][at]
+
+        pred = jax.vmap(roll)(u).reshape(-1, mean.shape[-1])
+        reps = jnp.tile(jnp.asarray(repeats, jnp.int32), u.shape[0])
+        u = jnp.repeat(u, len(repeats), axis=0)
     h = heuristic(env, problem, pred)
     if static.filter_candidates:
         # The expectation over a fixed subset of the particles: the classifier over all M particles
         # for every candidate costs more than the propagation itself.
         sub = particles[np.linspace(0, particles.shape[0] - 1, min(static.filter_particles, particles.shape[0]))
                         .round().astype(np.int32)]
-        ev = jax.vmap(lambda ui: expected_p_valid(model, Belief(sub), ui, static.validity_threshold))(u)
+        if repeats == (1,):
+            ev = jax.vmap(lambda ui: expected_p_valid(model, Belief(sub), ui, static.validity_threshold))(u)
+        else:
+            base = u[:: len(repeats)]
+            ev = jnp.repeat(jax.vmap(lambda ui: expected_p_valid(model, Belief(sub), ui, static.validity_threshold))(
+                base), len(repeats)) ** reps
         h = jnp.where(ev >= sp.delta, h, jnp.inf)
-    return u, jnp.where(jnp.isnan(h), jnp.inf, h), pred
+    return u, reps, jnp.where(jnp.isnan(h), jnp.inf, h), pred
 
 
 def candidates(tree: Tree, sel: Selection, problem: Problem, sp: StepParams, *, static: StepStatic, env: Env,
@@ -271,26 +296,27 @@ def candidates(tree: Tree, sel: Selection, problem: Problem, sp: StepParams, *, 
     order = jnp.argsort(~need, stable=True)  # the nodes that need candidates first
     sizes = sorted({min(2**i, batch) for i in range(batch.bit_length() + 1)})
 
-    def generate(size: int) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
-        """(slots (K,), u (K, A, m), h (K, A), pred (K, A, n)): the first ``size`` rows generated, the
-        rest padding with slot C (dropped by the scatter)."""
+    def generate(size: int) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array, jax.Array]:
+        """(slots (K,), u (K, A, m), reps (K, A), h (K, A), pred (K, A, n)): the first ``size`` rows
+        generated, the rest padding with slot C (dropped by the scatter)."""
         pad = lambda a: jnp.concatenate([a, jnp.zeros((batch - size,) + a.shape[1:], a.dtype)])  # noqa: E731
         if size == 0:
             return (jnp.full((batch,), c, jnp.int32),
-                    *(jnp.zeros((batch,) + a.shape[1:], a.dtype) for a in (cand.u, cand.h, cand.pred)))
+                    *(jnp.zeros((batch,) + a.shape[1:], a.dtype) for a in (cand.u, cand.reps, cand.h, cand.pred)))
         nodes = sel.nodes[order[:size]]
         # Keyed by node, so that a node's candidates do not depend on the slot it was drawn in.
         keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(nodes)
-        u, h, pred = jax.vmap(lambda p, mu, kk: candidate_actions(problem, p, mu, sp, static=static, env=env,
-                                                                  key=kk))(
+        u, reps, h, pred = jax.vmap(lambda p, mu, kk: candidate_actions(problem, p, mu, sp, static=static, env=env,
+                                                                        key=kk))(
             tree.nodes.particles[nodes], tree.nodes.mean[nodes], keys)
         tgt = jnp.where(jnp.arange(size) < n_need, nodes, c).astype(jnp.int32)
-        return jnp.concatenate([tgt, jnp.full((batch - size,), c, jnp.int32)]), pad(u), pad(h), pad(pred)
+        return jnp.concatenate([tgt, jnp.full((batch - size,), c, jnp.int32)]), pad(u), pad(reps), pad(h), pad(pred)
 
     # Only the K generated rows leave the switch; the scatter into the (C, A) arrays is outside it, so
     # that the conditional neither carries nor copies them (nor the particle store).
-    tgt, u, h, pred = by_size(n_need, [0] + sizes, generate)
-    return cand.replace(u=cand.u.at[tgt].set(u, mode="drop"), h=cand.h.at[tgt].set(h, mode="drop"),
+    tgt, u, reps, h, pred = by_size(n_need, [0] + sizes, generate)
+    return cand.replace(u=cand.u.at[tgt].set(u, mode="drop"), reps=cand.reps.at[tgt].set(reps, mode="drop"),
+                        h=cand.h.at[tgt].set(h, mode="drop"),
                         pred=cand.pred.at[tgt].set(pred, mode="drop"), ready=cand.ready.at[tgt].set(True, mode="drop"))
 
 
@@ -341,9 +367,10 @@ def over_prefix(tree: Tree, fn):
     return by_size(tree.size, [p for p in (1024, 4096, 16384, 65536) if p < c] + [c], fn)
 
 
-def pick_actions(tree: Tree, cand: Candidates, sel: Selection) -> tuple[Candidates, jax.Array, jax.Array]:
+def pick_actions(tree: Tree, cand: Candidates, sel: Selection
+                 ) -> tuple[Candidates, jax.Array, jax.Array, jax.Array]:
     """Alg. 2 lines 10-11: each pair's action (a node's j-th best for its j-th slot), removed from its
-    set. Returns ``(cand, u (K, m), pair (K,))``; ``pair`` is False where no action was left."""
+    set. Returns ``(cand, u (K, m), reps (K,), pair (K,))``; ``pair`` is False where no action was left."""
     c, nodes = tree.capacity, sel.nodes
     node_h = cand.h[nodes]
     n_cand = node_h.shape[-1]
@@ -352,39 +379,63 @@ def pick_actions(tree: Tree, cand: Candidates, sel: Selection) -> tuple[Candidat
     pair = sel.valid & (sel.occurrence < n_cand) & jnp.isfinite(jnp.take_along_axis(node_h, a[:, None], -1)[:, 0])
     h = cand.h.at[jnp.where(pair, nodes, c), a].set(jnp.inf, mode="drop")
     left = cand.left.at[jnp.where(sel.valid, nodes, c)].set(jnp.any(jnp.isfinite(h[nodes]), axis=-1), mode="drop")
-    return cand.replace(h=h, left=left), cand.u[nodes, a], pair
+    return cand.replace(h=h, left=left), cand.u[nodes, a], cand.reps[nodes, a], pair
 
 
-def belief_step(problem: Problem, particles: jax.Array, u: jax.Array, sp: StepParams, *, static: StepStatic,
-                env: Env, key: jax.Array):
-    """One (belief, action) pair: Alg. 1, the MEAN-ONLY collapse, and the goal overlap (line 15).
-
-    Returns ``(particles_next (M, n), p_valid, p_success, goal_fraction)``.
-    """
+def _one_step(problem: Problem, particles: jax.Array, u: jax.Array, *, static: StepStatic, env: Env,
+              key: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Alg. 1 and the MEAN-ONLY collapse for one step: ``(particles_next, p_valid)``."""
     nxt, p_valid = propagate(problem.model, Belief(particles), u, key=key,
                              env=env if static.check_env_validity else None, env_params=problem.env_params,
                              deterministic=static.deterministic, validity_threshold=static.validity_threshold)
     x = nxt.particles
     if static.mean_only:
         x = jnp.broadcast_to(jnp.mean(x, 0, keepdims=True), x.shape)
-    g, dist = problem.goal_dim, _distance(env, problem)
+    return x, p_valid
+
+
+def belief_step(problem: Problem, particles: jax.Array, u: jax.Array, sp: StepParams, *, static: StepStatic,
+                env: Env, key: jax.Array, repeat: jax.Array | int = 1):
+    """One (belief, action) pair: Alg. 1, the MEAN-ONLY collapse, and the goal overlap (line 15); with
+    ``action_repeats`` other than (1,), the action held for ``repeat`` steps (a ``while_loop``; p_valid the
+    product of the steps', the path length the sum of the mean's moves).
+
+    Returns ``(particles_next (M, n), p_valid, p_success, goal_fraction, path length)`` (the length only
+    for macro-actions; 0 otherwise).
+    """
+    g = problem.goal_dim
+    if static.action_repeats == (1,):
+        x, p_valid = _one_step(problem, particles, u, static=static, env=env, key=key)
+        length = jnp.zeros((), jnp.float32)  # expand measures a one-step edge from the stored means
+    else:
+        def body(carry):
+            i, xi, pv, ln = carry
+            xn, p = _one_step(problem, xi, u, static=static, env=env, key=jax.random.fold_in(key, i))
+            return i + 1, xn, pv * p, ln + jnp.linalg.norm(jnp.mean(xn, 0)[:g] - jnp.mean(xi, 0)[:g])
+
+        carry = (jnp.asarray(0, jnp.int32), particles, jnp.ones((), jnp.float32), jnp.zeros((), jnp.float32))
+        _, x, p_valid, length = jax.lax.while_loop(lambda c: (c[0] < repeat) & (c[2] > 0), body, carry)
+    dist = _distance(env, problem)
     p_success = goal_overlap(x, problem.goal.radius, goal_dim=g, bandwidth=sp.bandwidth,
                              iterations=static.mean_shift_iterations, num_seeds=static.mean_shift_seeds,
                              distance=dist)
-    return x, p_valid, p_success, goal_fraction(x, problem.goal, g, distance=dist)
+    return x, p_valid, p_success, goal_fraction(x, problem.goal, g, distance=dist), length
 
 
-def expand(tree: Tree, sel: Selection, u: jax.Array, problem: Problem, sp: StepParams, *, static: StepStatic,
-           env: Env, key: jax.Array) -> Nodes:
-    """Alg. 2 lines 12-16 for the K pairs: the children as K rows of ``Nodes``."""
+def expand(tree: Tree, sel: Selection, u: jax.Array, reps: jax.Array, problem: Problem, sp: StepParams, *,
+           static: StepStatic, env: Env, key: jax.Array) -> Nodes:
+    """Alg. 2 lines 12-16 for the K pairs (action u (K, m) held for reps (K,) steps): the children as
+    K rows of ``Nodes``."""
     nd, nodes, g = tree.nodes, sel.nodes, problem.goal_dim
-    x, pv_step, ps_step, frac = jax.vmap(
-        lambda p, ui, kk: belief_step(problem, p, ui, sp, static=static, env=env, key=kk))(
-        nd.particles[nodes], u, jax.random.split(key, sel.nodes.shape[0]))
+    x, pv_step, ps_step, frac, length = jax.vmap(
+        lambda p, ui, r, kk: belief_step(problem, p, ui, sp, static=static, env=env, key=kk, repeat=r))(
+        nd.particles[nodes], u, reps, jax.random.split(key, sel.nodes.shape[0]))
     mean = jnp.mean(x, axis=1)
+    if static.action_repeats == (1,):
+        length = jnp.linalg.norm(mean[:, :g] - nd.mean[nodes][:, :g], axis=-1)
     return Nodes(
-        particles=x, mean=mean, parent=nodes, action=u, depth=nd.depth[nodes] + 1,
-        cost=nd.cost[nodes] + jnp.linalg.norm(mean[:, :g] - nd.mean[nodes][:, :g], axis=-1),
+        particles=x, mean=mean, parent=nodes, action=u, repeat=reps, depth=nd.depth[nodes] + reps,
+        cost=nd.cost[nodes] + length,
         h=heuristic(env, problem, mean), dist=goal_dist(env, problem, mean),
         p_valid=jnp.minimum(nd.p_valid[nodes], pv_step), p_success=jnp.minimum(nd.p_success[nodes], ps_step),
         p_path=nd.p_path[nodes] * pv_step, goal_fraction=frac, is_goal=frac >= sp.kappa,
@@ -466,9 +517,9 @@ def step(tree: Tree, problem: Problem, sp: StepParams, *, static: StepStatic, en
     if static.predict_dominance:
         cand, skipped = skip_predicted_dominated(tree, cand, sel, sp, goal_dim=problem.goal_dim,
                                                    scale=problem.dominance_scale)
-    cand, u, pair = pick_actions(tree, cand, sel)
+    cand, u, reps, pair = pick_actions(tree, cand, sel)
     tree = tree.replace(cand=cand, key=key)
-    children = expand(tree, sel, u, problem, sp, static=static, env=env, key=k_prop)
+    children = expand(tree, sel, u, reps, problem, sp, static=static, env=env, key=k_prop)
     verdict = prune(tree, children, pair, problem, sp)
     return record(tree, children, verdict, pair, sel, skipped)
 

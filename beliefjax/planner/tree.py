@@ -24,7 +24,8 @@ class Nodes:
     """Per-node arrays; leading axis C in the tree, K for a batch of children.
 
     particles (M, n), mean (n,): the belief; parent (i32, -1: root or free), action (m,) that led to
-    the node, depth; cost: cost-to-come (cumulative distance of the belief mean); h: the env's
+    the node, held for ``repeat`` steps (i32; 0 at the root), depth (steps from the root);
+    cost: cost-to-come (cumulative distance of the belief mean); h: the env's
     heuristic; dist: the env's goal distance of the mean (bounds the remaining cost); p_valid,
     p_success: bottleneck (minimum) probabilities along the path (Alg. 2 lines 14-16); p_path: the
     product of the per-step survival fractions along the path (the predicted probability that an
@@ -37,6 +38,7 @@ class Nodes:
     mean: jax.Array
     parent: jax.Array
     action: jax.Array
+    repeat: jax.Array
     depth: jax.Array
     cost: jax.Array
     h: jax.Array
@@ -56,7 +58,8 @@ class Nodes:
         zero = jnp.zeros((c,), f32)
         return Nodes(particles=jnp.zeros((c, num_particles, state_dim), f32), mean=jnp.zeros((c, state_dim), f32),
                      parent=jnp.full((c,), -1, i32), action=jnp.zeros((c, action_dim), f32),
-                     depth=jnp.zeros((c,), i32), cost=inf, h=inf, dist=inf, p_valid=zero, p_success=zero,
+                     repeat=jnp.zeros((c,), i32), depth=jnp.zeros((c,), i32), cost=inf, h=inf, dist=inf,
+                     p_valid=zero, p_success=zero,
                      p_path=zero, goal_fraction=zero, is_goal=jnp.zeros((c,), bool), spread=inf,
                      active=jnp.zeros((c,), bool))
 
@@ -65,11 +68,13 @@ class Nodes:
 class Candidates:
     """GenerateCandidateActions' output of every node (Alg. 2 line 9 runs once per node).
 
-    u (C, A, m) actions; h (C, A) predicted heuristic (inf: used or dropped); pred (C, A, n) the
+    u (C, A, m) actions; reps (C, A) the steps each is held (PlannerConfig.action_repeats);
+    h (C, A) predicted heuristic (inf: used or dropped); pred (C, A, n) the
     predicted next mean; ready (C,) generated; left (C,) not generated yet, or some left.
     """
 
     u: jax.Array
+    reps: jax.Array
     h: jax.Array
     pred: jax.Array
     ready: jax.Array
@@ -78,7 +83,8 @@ class Candidates:
     @staticmethod
     def empty(capacity: int, num_candidates: int, state_dim: int, action_dim: int) -> Candidates:
         c, a = capacity, num_candidates
-        return Candidates(u=jnp.zeros((c, a, action_dim), jnp.float32), h=jnp.full((c, a), jnp.inf, jnp.float32),
+        return Candidates(u=jnp.zeros((c, a, action_dim), jnp.float32), reps=jnp.ones((c, a), jnp.int32),
+                          h=jnp.full((c, a), jnp.inf, jnp.float32),
                           pred=jnp.zeros((c, a, state_dim), jnp.float32), ready=jnp.zeros((c,), bool),
                           left=jnp.ones((c,), bool))
 

@@ -161,8 +161,9 @@ def run(transitions: int = 20_000, time_limit: float = 10.0, seed: int = 0, out:
                                dominance_radius=0.02, stop_at_first_solution=True, seed=seed)
     k_b, k_r = jax.random.split(jax.random.key(seed))
     res = plan(model, env, start_belief(env, params, cfg, key=k_b), cfg, env_params=params)
-    ro = rollout(env, res.actions, key=k_r, num_rollouts=50, reach_radius=0.08, params=params) if res.solved else None
-    return dict(solved=res.solved, stop_reason=res.stop_reason, steps=len(res.actions),
+    ro = (rollout(env, res.step_actions, key=k_r, num_rollouts=50, reach_radius=0.08, params=params)
+          if res.solved else None)
+    return dict(solved=res.solved, stop_reason=res.stop_reason, steps=len(res.step_actions),
                 first_solution_time=res.first_solution_time,
                 predicted_valid=float(res.p_path[-1]) if res.solved else None,
                 rollout=ro.stats() if ro else None, noise_slope=float(tp.var_coef[0, 1]), means=res.means)
