@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 from beliefjax.envs.hand import layout as L
 from beliefjax.envs.hand import native
-from beliefjax.envs.hand.workspace import Workspace, held_workspace
+from beliefjax.envs.hand.workspace import DistanceField, Workspace, geodesic_field, held_workspace
 from flax import struct
 from mujoco import mjx
 
@@ -152,6 +152,7 @@ class HandParams:
     goal: Goal
     obstacles: Obstacles
     workspace: Workspace | None = None
+    heuristic_field: DistanceField | None = None  # the planner's heuristic (Hand.heuristic); None: Euclidean
 
     def task(self, xp: Any = jnp) -> dict:
         """The constants the shared formulas of ``beliefjax.envs.hand.layout`` read."""
@@ -395,6 +396,27 @@ class Hand(Env):
 
     def obstacles(self, params: HandParams) -> Obstacles:
         return params.obstacles
+
+    def heuristic(self, params: HandParams, x: jax.Array, goal: Goal) -> jax.Array:
+        """The planner's cost-to-go estimate: the geodesic distance of ``params.heuristic_field`` (around
+        the obstacles, inside the workspace; ``with_geodesic_heuristic``) when set, else the Euclidean
+        distance to the goal centre (the paper's)."""
+        if params.heuristic_field is None:
+            return self.goal_distance(params, x, goal.center)
+        return params.heuristic_field.at(x[..., :2])
+
+    def with_geodesic_heuristic(self, params: HandParams, center: Any, radius: float,
+                                circles: Any = None) -> HandParams:
+        """``params`` whose planner heuristic is the shortest-path distance to the goal ball (``center``,
+        ``radius`` mm) through ``params.workspace`` (required) around the (K, 3) ``circles`` (x, y, r mm;
+        default: ``params.obstacles``' balls)."""
+        if params.workspace is None:
+            raise ValueError("hand: the geodesic heuristic needs params.workspace (Hand.fit_workspace)")
+        if circles is None:
+            circles = np.concatenate([np.asarray(params.obstacles.ball_center, np.float64),
+                                      np.asarray(params.obstacles.ball_radius, np.float64)[:, None]], axis=1)
+        field = geodesic_field(params.workspace, np.asarray(center, np.float64), float(radius), circles)
+        return params.replace(heuristic_field=field)
 
     def in_workspace(self, params: HandParams, p: jax.Array) -> jax.Array:
         """Inside the data workspace (``params.workspace``, where the object has been held) when one is

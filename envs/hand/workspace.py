@@ -83,3 +83,80 @@ def held_workspace(xy: np.ndarray, cell: float = 1.0, min_count: int = 2, grow: 
     grown by ``grow`` cells (Table 3's settings: goals 1, 3 and 4 lie 1.7-3.3 mm beyond the nearest
     held position). ``Hand.fit_workspace``, the plan CLI and the experiments all use this rule."""
     return grown(workspace_from_positions(xy, cell=cell, min_count=min_count), grow)
+
+
+@struct.dataclass
+class DistanceField:
+    """The geodesic distance (mm) to a goal over a grid of the hand plane: ``dist[i, j]`` at the centre of
+    the cell ``origin + cell * ((i, j), (i + 1, j + 1))``; inf where the goal cannot be reached.
+
+    origin: (2,); cell: (); dist: (Nx, Ny) float32.
+    """
+
+    origin: jax.Array
+    cell: jax.Array
+    dist: jax.Array
+
+    def at(self, p: jax.Array) -> jax.Array:
+        """The distance at point p (2,) (mm), bilinear between the four nearest cell centres that are
+        finite; ``UNREACHABLE`` plus the distance to the grid's centre where none is."""
+        f = (p - self.origin) / self.cell - 0.5
+        i0 = jnp.floor(f).astype(jnp.int32)
+        t = f - i0
+        shape = jnp.asarray(self.dist.shape)
+        corners, weights = [], []
+        for di in (0, 1):
+            for dj in (0, 1):
+                idx = jnp.clip(i0 + jnp.array([di, dj]), 0, shape - 1)
+                corners.append(self.dist[idx[0], idx[1]])
+                weights.append((t[0] if di else 1 - t[0]) * (t[1] if dj else 1 - t[1]))
+        d, w = jnp.stack(corners), jnp.stack(weights)
+        ok = jnp.isfinite(d)
+        wsum = jnp.sum(jnp.where(ok, w, 0.0))
+        est = jnp.sum(jnp.where(ok, w * jnp.where(ok, d, 0.0), 0.0)) / jnp.maximum(wsum, 1e-12)
+        centre = self.origin + 0.5 * self.cell * shape
+        return jnp.where(wsum > 1e-6, est, UNREACHABLE + jnp.linalg.norm(p - centre))
+
+
+UNREACHABLE = 1.0e4  # mm: the heuristic of a point from which the goal cannot be reached
+
+
+def geodesic_field(ws: Workspace, center: np.ndarray, radius: float, circles: np.ndarray | None = None
+                   ) -> DistanceField:
+    """The shortest-path distance (mm) from every free cell of ``ws`` to the goal ball (``center`` (2,),
+    ``radius``), through free cells only: occupied cells whose centre lies outside the (K, 3) circles
+    (x, y, r), 8-connected (Dijkstra, ``scipy.sparse.csgraph``). A planner heuristic that knows the
+    obstacles and the shape of the reachable region, where the straight line to the goal does not.
+    Goal cells: the free cells within ``radius`` of the centre (the nearest free cell when none is)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    mask = np.asarray(ws.mask, bool)
+    cell, origin = float(ws.cell), np.asarray(ws.origin, np.float64)
+    nx, ny = mask.shape
+    gi, gj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    centres = origin + cell * (np.stack([gi, gj], -1) + 0.5)
+    free = mask.copy()
+    for x, y, r in np.asarray(circles if circles is not None else np.zeros((0, 3)), np.float64).reshape(-1, 3):
+        free &= np.hypot(centres[..., 0] - x, centres[..., 1] - y) > r
+    ids = -np.ones(mask.shape, np.int64)
+    ids[free] = np.arange(int(free.sum()))
+    fi, fj = np.nonzero(free)
+    rows, cols, wts = [], [], []
+    for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        i2, j2 = fi + di, fj + dj
+        ok = (i2 >= 0) & (i2 < nx) & (j2 >= 0) & (j2 < ny)
+        ok[ok] = free[i2[ok], j2[ok]]
+        rows.append(ids[fi[ok], fj[ok]]), cols.append(ids[i2[ok], j2[ok]])
+        wts.append(np.full(int(ok.sum()), cell * np.hypot(di, dj)))
+    n = int(free.sum())
+    graph = coo_matrix((np.concatenate(wts), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
+    d_goal = np.hypot(centres[..., 0] - center[0], centres[..., 1] - center[1])
+    goal = free & (d_goal <= radius)
+    if not goal.any():
+        goal = free & (d_goal == d_goal[free].min())
+    dist = dijkstra(graph, directed=False, indices=ids[goal], min_only=True)
+    out = np.full(mask.shape, np.inf)
+    out[free] = dist
+    return DistanceField(origin=jnp.asarray(origin, jnp.float32), cell=jnp.asarray(cell, jnp.float32),
+                         dist=jnp.asarray(out, jnp.float32))

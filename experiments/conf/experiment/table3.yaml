@@ -20,6 +20,8 @@ stop_at_first_solution: false
 goal_radius: ${.planner.goal_radius}   # mm, planning (every planner; beliefjax/conf/planning/hand.yaml)
                              # reach_radius (10 mm), rollouts (10 per plan) and the workspace's cell,
                              # min_count and grow: the same preset; its data: models.data
+heuristic: euclidean         # the planner's cost-to-go: the paper's straight line to the goal, or geodesic:
+                             # the shortest path through the workspace around the inflated obstacles
 obstacle_inflation: 1.15     # the planner sees the obstacles' radii times this (the authors used 1.1-1.2);
                              # rollouts fail inside their true radii
 workspace:                   # occupancy workspace of the held positions of models.data (envs/hand/workspace.py):
