@@ -46,7 +46,6 @@ def test_geodesic_heuristic_goes_around_walls_and_obstacles():
     """The field is the shortest 8-connected path through free cells: around a wall with one gap, around
     an obstacle circle; bilinear between cell centres; unreachable points get UNREACHABLE."""
     import jax.numpy as jnp
-
     from beliefjax.envs.hand.workspace import UNREACHABLE, Workspace, geodesic_field
 
     mask = np.ones((20, 10), bool)
