@@ -90,7 +90,8 @@ def model_spec(mcfg: dict[str, Any]) -> ModelSpec | None:
             raise ValueError(f"table3: models.{k} = {mcfg.get(k)!r} is not a file (python -m beliefjax.train ...; "
                              f"docs/hand.md)")
     return ModelSpec(transition=str(mcfg["checkpoint"]), validity=str(mcfg["classifier_checkpoint"]),
-                     neighbor_mode=mcfg.get("neighbor_mode"), check_env=bool(mcfg.get("check_env", True)))
+                     neighbor_mode=mcfg.get("neighbor_mode"), check_env=bool(mcfg.get("check_env", True)),
+                     sampling=mcfg.get("sampling"), noise_scale=mcfg.get("noise_scale"))
 
 
 def planner_config(node: dict[str, Any], algorithm: str, exp: dict[str, Any]) -> PlannerConfig:

@@ -187,26 +187,33 @@ def write_figure(args, res, truth, seqs, summary) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, len(seqs), figsize=(3.6 * len(seqs), 8.5), squeeze=False)
+    fig, axes = plt.subplots(3, len(seqs), figsize=(3.6 * len(seqs) + 3.2, 8.5), squeeze=False)
     t = np.arange(args.length + 1)
+    colours = plt.get_cmap("tab20")(np.linspace(0, 1, max(len(res), 2)))
+    styles = {"step": "--", "trajectory": ":", "mean": "-"}
     for j, name in enumerate(seqs):
-        for vname, r in res.items():
+        for c, (vname, r) in zip(colours, res.items()):
             per = r[name]
+            ls = next((v for k, v in styles.items() if f", {k}," in vname), "-")
+            kw = dict(lw=2.0, c="tab:green") if vname.startswith("simulator") else dict(lw=1.0, c=c, ls=ls)
             for i in range(2):
-                axes[i, j].plot(t, [per[h]["sd_model"][i] for h in t], lw=1, label=vname)
-            axes[2, j].plot(t, [per[h]["in95"] for h in t], lw=1)
+                axes[i, j].plot(t, [per[h]["sd_model"][i] for h in t], label=vname if j == 0 and i == 0 else None,
+                                **kw)
+            axes[2, j].plot(t, [per[h]["in95"] for h in t], **kw)
         any_v = next(iter(res.values()))[name]
         for i, what in enumerate(("x", "y")):
-            axes[i, j].plot(t, [any_v[h]["sd_true"][i] for h in t], "k", lw=2.2, label="native rollouts")
+            axes[i, j].plot(t, [any_v[h]["sd_true"][i] for h in t], "k", lw=2.2,
+                            label="native rollouts" if j == 0 and i == 0 else None)
             axes[i, j].set_title(f"{name}: sd of {what} (mm)", fontsize=9)
             axes[i, j].set_yscale("log")
         axes[2, j].axhspan(*COVERAGE_TARGET, color="g", alpha=0.15)
         axes[2, j].set_title(f"{name}: true positions in the 95 % region", fontsize=9)
         axes[2, j].set_ylim(0, 1.02)
-        axes[2, j].set_xlabel("step")
-    axes[0, 0].legend(fontsize=6)
+    axes[2, j].set_xlabel("step")
+    fig.legend(loc="center right", fontsize=7, title="dashed: step, dotted: trajectory, solid: mean",
+               title_fontsize=7)
     fig.suptitle("belief spread of the learned models against the true hand (black)", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1 - 3.0 / (3.6 * len(seqs) + 3.2), 1))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=100)
     slim = {v: {s: {h: r[s][h] for h in args.steps if h in r[s]} for s in r} for v, r in res.items()}

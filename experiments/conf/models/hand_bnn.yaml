@@ -9,3 +9,6 @@ kind: bnn
 checkpoint: runs/hand2m4/bnn/model.msgpack
 classifier_checkpoint: runs/hand2m4/classifier/model.msgpack
 data: data/hand_2m4          # the training transitions; the planner's workspace is fitted to their held positions
+sampling: null               # particle sampling of the BNN (step: a fresh dropout mask per step, the default;
+                             # trajectory: one per particle; mean: none), docs/hand.md "The belief against the true hand"
+noise_scale: null            # a factor on the sd of the noise particles draw (null: 1)
