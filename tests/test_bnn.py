@@ -261,3 +261,37 @@ def test_model_spec_sets_sampling_and_noise_scale(dropout_model, tmp_path):
         build_model(ModelSpec(transition=str(tmp_path / "bnn.msgpack"), noise_scale=-1), env)
     with pytest.raises(ModelInputError, match="apply to a BNN or an ensemble, not to a EnvTransitionModel"):
         build_model(ModelSpec(sampling="trajectory"), env)
+
+
+def test_multistep_finetune_reduces_the_rollout_drift(dropout_model):
+    """A BNN fitted briefly on one-step targets drifts over a 10-step deterministic rollout; fine-tuning on
+    10-step windows lowers the validation windows' final-step error, for the dropout BNN and the ensemble."""
+    from beliefjax.models.bnn import finetune_multistep
+
+    def bias_batch(episodes=300, length=20, seed=4):  # a drift the first fit barely sees: x' = 0.98 x + 0.05 u
+        rng = np.random.default_rng(seed)
+        u = rng.choice([-1.0, 0.0, 1.0], size=(episodes, length, 2))
+        x = np.zeros((episodes, length + 1, 2))
+        x[:, 0] = rng.uniform(-1, 1, (episodes, 2))
+        for t in range(length):
+            x[:, t + 1] = 0.98 * x[:, t] + 0.05 * u[:, t] + 0.002 * rng.normal(size=(episodes, 2))
+        n = episodes * length
+        return TransitionBatch(x=x[:, :-1].reshape(n, 2).astype(np.float32), u=u.reshape(n, 2).astype(np.float32),
+                               x_next=x[:, 1:].reshape(n, 2).astype(np.float32), failed=np.zeros(n, bool),
+                               episode=np.repeat(np.arange(episodes), length),
+                               step=np.tile(np.arange(length), episodes).astype(np.int32))
+
+    batch = bias_batch()
+    short = dict(max_epochs=1, steps_per_epoch=30, batch_size=128, learning_rate=3e-3, patience=2)
+    for fit in (fit_bnn, fit_ensemble):
+        extra = dict(dropout=0.05) if fit is fit_bnn else dict(members=2)
+        model, params, _ = fit(batch, dict(hidden=[32, 32], train=short, **extra), key=jax.random.key(7),
+                               progress=False)
+        tuned, rep = finetune_multistep(model, params, batch, horizon=10, key=jax.random.key(8), progress=False,
+                                        train=dict(max_epochs=4, steps_per_epoch=60, batch_size=64,
+                                                   learning_rate=2e-3, patience=4))
+        before, after = np.mean(rep["val_final_rms_before"]), np.mean(rep["val_final_rms_after"])
+        assert after < 0.7 * before, (fit.__name__, rep["val_final_rms_before"], rep["val_final_rms_after"])
+        assert rep["windows"] > 100 and rep["history"]["best_val_loss"] < rep["history"]["val_loss_init"]
+    with pytest.raises(ModelInputError, match="horizon = 1"):
+        finetune_multistep(model, params, batch, horizon=1, key=jax.random.key(0))

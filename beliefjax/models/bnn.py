@@ -395,3 +395,73 @@ def fit_ensemble(batch: TransitionBatch, cfg: BNNConfig | dict | None = None, *,
     params = BNNParams(norm, best, jnp.asarray(scale, norm.in_mean.dtype))
     return model, *_horizon(model, params, va_batch, cfg, key, dict(n_train=len(tr["z"]), n_val=len(va["z"]),
                                                                     history=history, var_scale=np.exp(scale).tolist()))
+
+
+def finetune_multistep(model: DropoutBNN | EnsembleBNN, params: BNNParams, batch: TransitionBatch, *, horizon: int,
+                       train: TrainConfig | dict | None = None, weight: float = 1.0, windows: int = 200_000,
+                       key: jax.Array, progress: bool = True) -> tuple[BNNParams, dict[str, Any]]:
+    """``params`` fine-tuned so that the network's deterministic multi-step predictions follow recorded
+    episodes, and a report.
+
+    The loss on windows of ``horizon`` steps without a failure (``horizon_segments``; the training episodes
+    of the split the fit used, ``holdout_split(..., seed=1)``): the one-step Gaussian NLL of every step
+    of the window (dropout on, teacher-forced, as the fit), plus ``weight`` times the mean squared error of
+    the rollout of the deterministic mean (no dropout; the ensemble: each member its own) against the
+    recorded states, in units of the states' spread. A model whose one-step errors are calibrated can still
+    drift over many steps (docs/hand.md, "The belief against the true hand"); this trains against the
+    drift. Early stopping on the same loss over the validation episodes' windows.
+    """
+    cfg = as_config(train, TrainConfig, "multistep.train")
+    if not isinstance(horizon, int) or horizon < 2:
+        raise ModelInputError(f"multistep: horizon = {horizon!r} must be an integer >= 2")
+    b = check_batch(batch, "multistep", state_dim=model.n, action_dim=model.m, min_rows=2)
+    tr, va = holdout_split(b, cfg.val_fraction, seed=1)
+
+    def windows_of(part, count, seed):
+        x0, u, y = horizon_segments(part, horizon, count, seed)
+        if len(x0) == 0:
+            raise ModelInputError(f"multistep: no window of {horizon} steps without a failure in {len(part)} rows")
+        return dict(x0=x0.astype(np.float32), u=u.astype(np.float32), y=y.astype(np.float32))
+
+    dtr, dva = windows_of(tr, windows, 0), windows_of(va, cfg.val_max, 1)
+    norm = params.norm
+    x_scale = norm.in_std[: model.n]
+    ensemble = isinstance(model, EnsembleBNN)
+
+    def member_loss(net, w, k):
+        prev = jnp.concatenate([w["x0"][:, None], w["y"][:, :-1]], axis=1)  # recorded x_t of each step
+        z = norm.inputs(prev, w["u"])
+        mu, lv = model.head(net, z, None if ensemble else k)
+        nll = gaussian_nll(mu.reshape(-1, model.n), lv.reshape(-1, model.n),
+                           norm.targets(prev, w["y"]).reshape(-1, model.n))
+
+        def roll(x, u):
+            m, _ = model.head(net, norm.inputs(x, u), None)
+            x = norm.next_state(x, m, m)[0]
+            return x, x
+
+        _, xs = jax.lax.scan(roll, w["x0"], w["u"].swapaxes(0, 1))
+        mse = jnp.mean(jnp.square((xs.swapaxes(0, 1) - w["y"]) / x_scale))
+        return nll + weight * mse
+
+    def loss_fn(net, w, k):
+        return member_loss(net, w, k)
+
+    def rollout_error(net, w):  # mean position-free check: the deterministic rollout's RMS error (state units)
+        def one(n_):
+            def roll(x, u):
+                m, _ = model.head(n_, norm.inputs(x, u), None)
+                x = norm.next_state(x, m, m)[0]
+                return x, x
+            _, xs = jax.lax.scan(roll, w["x0"], w["u"].swapaxes(0, 1))
+            return jnp.sqrt(jnp.mean(jnp.square(xs.swapaxes(0, 1)[:, -1] - w["y"][:, -1]), axis=0))
+        return jnp.mean(jax.vmap(one)(net), 0) if ensemble else one(net)
+
+    vw = {k: jnp.asarray(v[: cfg.val_max]) for k, v in dva.items()}
+    before = np.asarray(jax.jit(rollout_error)(params.net, vw))
+    net, history = train_fit(params.net, loss_fn, dtr, dva, cfg, key=key, members=model.members if ensemble else None,
+                             desc="multistep", progress=progress)
+    after = np.asarray(jax.jit(rollout_error)(net, vw))
+    return params.replace(net=net), dict(horizon=horizon, weight=weight, windows=len(dtr["x0"]),
+                                         val_windows=len(dva["x0"]), history=history,
+                                         val_final_rms_before=before.tolist(), val_final_rms_after=after.tolist())
