@@ -108,7 +108,9 @@ def main(argv=None) -> int:
     ap.add_argument("--classifier", required=True, help="failure classifier checkpoint")
     ap.add_argument("--sampling", nargs="+", default=["step", "trajectory"], choices=("step", "trajectory", "mean"))
     ap.add_argument("--noise-scales", nargs="+", type=float, default=[1.0, 0.5, 0.25, 0.0],
-                    help="factors on the sd of the noise particles draw (with --sampling trajectory; step runs x1)")
+                    help="factors on the sd of the noise particles draw (trajectory and mean; step runs x1 unless "
+                    "--step-noise-scales)")
+    ap.add_argument("--step-noise-scales", action="store_true", help="--noise-scales for --sampling step too")
     ap.add_argument("--particles", type=int, default=420)
     ap.add_argument("--rollouts", type=int, default=100)
     ap.add_argument("--length", type=int, default=100, help="steps of each action sequence")
@@ -135,8 +137,8 @@ def main(argv=None) -> int:
     learned = [c for c in ckpts if c != SIMULATOR]
     variants = [(SIMULATOR, "true", 1.0)] if SIMULATOR in ckpts else []
     variants += [(c, s, 1.0) for c in learned for s in args.sampling if s in ("step", "mean")]
-    variants += [(c, s, f) for c in learned for s in args.sampling if s in ("trajectory", "mean")
-                 for f in args.noise_scales if (s, f) != ("mean", 1.0)]
+    variants += [(c, s, f) for c in learned for s in args.sampling for f in args.noise_scales
+                 if (s, f) not in (("mean", 1.0), ("step", 1.0)) and (s != "step" or args.step_noise_scales)]
     res: dict[str, dict] = {}
     print(f"{args.particles} particles from b_0 per variant; targets: sd ratio {SD_RATIO_TARGET[0]}-"
           f"{SD_RATIO_TARGET[1]}, in 95 % {COVERAGE_TARGET[0]:.0%}-{COVERAGE_TARGET[1]:.0%}")
