@@ -331,7 +331,7 @@ def main(argv=None) -> int:
         if not sep:
             ap.error(f"--hand {kv!r}: expected KEY=VALUE")
         try:
-            hand[key] = float(value) if key != "model_file" else value
+            hand[key] = value if key in ("model_file", "calibration") else float(value)
         except ValueError:
             ap.error(f"--hand {kv!r}: {key} needs a number")
     _, res = measure(args.episodes, args.length, args.max_hold, args.seed, args.mjx, hand, args.precision)
