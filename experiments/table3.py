@@ -144,10 +144,7 @@ def trial_params(env, params, center: np.ndarray, circles: np.ndarray, exp: dict
                             workspace=workspace if exp["workspace"].get("planner_validity", True) else None)
     heuristic = exp.get("heuristic", "euclidean")
     if heuristic == "geodesic":  # around the planner's (inflated) obstacles, through the workspace
-        inflated = np.asarray(circles, np.float64) * np.array([1.0, 1.0, float(exp["obstacle_inflation"])])
-        planning = env.with_geodesic_heuristic(planning.replace(workspace=workspace), center,
-                                               float(exp["goal_radius"]), inflated).replace(
-            workspace=planning.workspace)
+        planning = env.with_geodesic_heuristic(planning, center, float(exp["goal_radius"]), workspace=workspace)
     elif heuristic != "euclidean":
         raise ValueError(f"table3: experiment.heuristic = {heuristic!r} is not 'euclidean' or 'geodesic'")
     return planning, true

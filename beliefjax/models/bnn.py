@@ -428,33 +428,25 @@ def finetune_multistep(model: DropoutBNN | EnsembleBNN, params: BNNParams, batch
     x_scale = norm.in_std[: model.n]
     ensemble = isinstance(model, EnsembleBNN)
 
-    def member_loss(net, w, k):
-        prev = jnp.concatenate([w["x0"][:, None], w["y"][:, :-1]], axis=1)  # recorded x_t of each step
-        z = norm.inputs(prev, w["u"])
-        mu, lv = model.head(net, z, None if ensemble else k)
-        nll = gaussian_nll(mu.reshape(-1, model.n), lv.reshape(-1, model.n),
-                           norm.targets(prev, w["y"]).reshape(-1, model.n))
-
-        def roll(x, u):
+    def rollout(net, w):  # (S, H, n): the deterministic mean's states along each window (one member's net)
+        def step(x, u):
             m, _ = model.head(net, norm.inputs(x, u), None)
             x = norm.next_state(x, m, m)[0]
             return x, x
 
-        _, xs = jax.lax.scan(roll, w["x0"], w["u"].swapaxes(0, 1))
-        mse = jnp.mean(jnp.square((xs.swapaxes(0, 1) - w["y"]) / x_scale))
-        return nll + weight * mse
+        return jax.lax.scan(step, w["x0"], w["u"].swapaxes(0, 1))[1].swapaxes(0, 1)
 
     def loss_fn(net, w, k):
-        return member_loss(net, w, k)
+        prev = jnp.concatenate([w["x0"][:, None], w["y"][:, :-1]], axis=1)  # recorded x_t of each step
+        mu, lv = model.head(net, norm.inputs(prev, w["u"]), None if ensemble else k)
+        nll = gaussian_nll(mu.reshape(-1, model.n), lv.reshape(-1, model.n),
+                           norm.targets(prev, w["y"]).reshape(-1, model.n))
+        return nll + weight * jnp.mean(jnp.square((rollout(net, w) - w["y"]) / x_scale))
 
-    def rollout_error(net, w):  # mean position-free check: the deterministic rollout's RMS error (state units)
+    def rollout_error(net, w):  # (n,) the deterministic rollout's RMS error at the windows' last step
         def one(n_):
-            def roll(x, u):
-                m, _ = model.head(n_, norm.inputs(x, u), None)
-                x = norm.next_state(x, m, m)[0]
-                return x, x
-            _, xs = jax.lax.scan(roll, w["x0"], w["u"].swapaxes(0, 1))
-            return jnp.sqrt(jnp.mean(jnp.square(xs.swapaxes(0, 1)[:, -1] - w["y"][:, -1]), axis=0))
+            return jnp.sqrt(jnp.mean(jnp.square(rollout(n_, w)[:, -1] - w["y"][:, -1]), axis=0))
+
         return jnp.mean(jax.vmap(one)(net), 0) if ensemble else one(net)
 
     vw = {k: jnp.asarray(v[: cfg.val_max]) for k, v in dva.items()}

@@ -253,7 +253,7 @@ def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, s
         one = lambda x, ui: tm.guide_mean(tp, x, ui)  # noqa: E731
     else:
         one = lambda x, ui: tm.predict(tp, x, ui)[0]  # noqa: E731
-    repeats = static.action_repeats
+    repeats, base = static.action_repeats, u  # base: the distinct actions
     if repeats == (1,):
         pred = jax.vmap(lambda ui: one(mean, ui))(u)
         reps = jnp.ones((u.shape[0],), jnp.int32)
@@ -261,23 +261,24 @@ def candidate_actions(problem: Problem, particles: jax.Array, mean: jax.Array, s
         r_max, at = max(repeats), jnp.asarray([r - 1 for r in repeats])
 
         def roll(ui):  # the guide's means after 1..r_max steps of ui, taken at each repeat count (R, n)
-            return jax.lax.scan(lambda x, _: (one(x, ui), one(x, ui)), mean, None, length=r_max)[1][at]
+            def guide_step(x, _):
+                nxt = one(x, ui)
+                return nxt, nxt
+
+            return jax.lax.scan(guide_step, mean, None, length=r_max)[1][at]
 
         pred = jax.vmap(roll)(u).reshape(-1, mean.shape[-1])
         reps = jnp.tile(jnp.asarray(repeats, jnp.int32), u.shape[0])
-        u = jnp.repeat(u, len(repeats), axis=0)
+        u = jnp.repeat(u, len(repeats), axis=0)  # a macro candidate: its action once per repeat count
     h = heuristic(env, problem, pred)
     if static.filter_candidates:
         # The expectation over a fixed subset of the particles: the classifier over all M particles
         # for every candidate costs more than the propagation itself.
         sub = particles[np.linspace(0, particles.shape[0] - 1, min(static.filter_particles, particles.shape[0]))
                         .round().astype(np.int32)]
-        if repeats == (1,):
-            ev = jax.vmap(lambda ui: expected_p_valid(model, Belief(sub), ui, static.validity_threshold))(u)
-        else:
-            base = u[:: len(repeats)]
-            ev = jnp.repeat(jax.vmap(lambda ui: expected_p_valid(model, Belief(sub), ui, static.validity_threshold))(
-                base), len(repeats)) ** reps
+        ev = jax.vmap(lambda ui: expected_p_valid(model, Belief(sub), ui, static.validity_threshold))(base)
+        if repeats != (1,):
+            ev = jnp.repeat(ev, len(repeats)) ** reps
         h = jnp.where(ev >= sp.delta, h, jnp.inf)
     return u, reps, jnp.where(jnp.isnan(h), jnp.inf, h), pred
 

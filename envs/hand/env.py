@@ -405,17 +405,18 @@ class Hand(Env):
             return self.goal_distance(params, x, goal.center)
         return params.heuristic_field.at(x[..., :2])
 
-    def with_geodesic_heuristic(self, params: HandParams, center: Any, radius: float,
-                                circles: Any = None) -> HandParams:
+    def with_geodesic_heuristic(self, params: HandParams, center: Any, radius: float, circles: Any = None,
+                                workspace: Workspace | None = None) -> HandParams:
         """``params`` whose planner heuristic is the shortest-path distance to the goal ball (``center``,
-        ``radius`` mm) through ``params.workspace`` (required) around the (K, 3) ``circles`` (x, y, r mm;
-        default: ``params.obstacles``' balls)."""
-        if params.workspace is None:
+        ``radius`` mm) through ``workspace`` (default ``params.workspace``; one is required) around the
+        (K, 3) ``circles`` (x, y, r mm; default: ``params.obstacles``' balls)."""
+        workspace = params.workspace if workspace is None else workspace
+        if workspace is None:
             raise ValueError("hand: the geodesic heuristic needs params.workspace (Hand.fit_workspace)")
         if circles is None:
             circles = np.concatenate([np.asarray(params.obstacles.ball_center, np.float64),
                                       np.asarray(params.obstacles.ball_radius, np.float64)[:, None]], axis=1)
-        field = geodesic_field(params.workspace, np.asarray(center, np.float64), float(radius), circles)
+        field = geodesic_field(workspace, np.asarray(center, np.float64), float(radius), circles)
         return params.replace(heuristic_field=field)
 
     def in_workspace(self, params: HandParams, p: jax.Array) -> jax.Array:

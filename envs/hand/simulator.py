@@ -38,7 +38,7 @@ from beliefjax.types import Belief
 
 OBS = 4
 DROPPED = 1.0e6  # mm: where a particle whose step dropped the object is put (outside every workspace)
-_HOST: dict[int, tuple[native.NativeSim, dict]] = {}  # id(env) -> (its native simulator, task parameters)
+_HOST: dict[Hand, tuple[native.NativeSim, dict]] = {}  # env -> (its native simulator, task parameters)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,9 +84,9 @@ def simulated(hand: Hand) -> SimulatedHand:
 
 
 def _host(env: SimulatedHand) -> tuple[native.NativeSim, dict]:
-    if id(env) not in _HOST:
-        _HOST[id(env)] = (env.native_sim(), env.default_params().task(np))
-    return _HOST[id(env)]
+    if env not in _HOST:
+        _HOST[env] = (env.native_sim(), env.default_params().task(np))
+    return _HOST[env]
 
 
 def host_step(env: SimulatedHand, x: np.ndarray, u: np.ndarray, noise: np.ndarray) -> np.ndarray:

@@ -112,8 +112,9 @@ class DistanceField:
                 weights.append((t[0] if di else 1 - t[0]) * (t[1] if dj else 1 - t[1]))
         d, w = jnp.stack(corners), jnp.stack(weights)
         ok = jnp.isfinite(d)
-        wsum = jnp.sum(jnp.where(ok, w, 0.0))
-        est = jnp.sum(jnp.where(ok, w * jnp.where(ok, d, 0.0), 0.0)) / jnp.maximum(wsum, 1e-12)
+        w = jnp.where(ok, w, 0.0)
+        wsum = jnp.sum(w)
+        est = jnp.sum(w * jnp.where(ok, d, 0.0)) / jnp.maximum(wsum, 1e-12)
         centre = self.origin + 0.5 * self.cell * shape
         return jnp.where(wsum > 1e-6, est, UNREACHABLE + jnp.linalg.norm(p - centre))
 

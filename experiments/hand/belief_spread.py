@@ -59,12 +59,13 @@ def sequences(seed: int = 0, length: int = 100) -> dict[str, np.ndarray]:
             "random held": np.array(held[:length])}
 
 
-def model_particles(model, env, params, actions: np.ndarray, particles: int, seed: int):
-    """Particle positions (T + 1, M, 2) along ``actions`` and the p_valid product (T + 1,)."""
+def particle_runner(model, env, params, particles: int, seed: int):
+    """``run(actions)``: particle positions (T + 1, M, 2) along ``actions`` (T, 2) and the p_valid product
+    (T + 1,), from one b_0 and one compiled scan shared by every sequence."""
     b0 = env.initial_belief(params, particles, key=jax.random.key(seed))
 
     @jax.jit
-    def run(x0, us, key):
+    def scan(x0, us, key):
         def body(carry, inp):
             x, pv = carry
             u, k = inp
@@ -74,9 +75,12 @@ def model_particles(model, env, params, actions: np.ndarray, particles: int, see
         _, (xs, pvs) = jax.lax.scan(body, (x0, jnp.ones(())), (us, jax.random.split(key, us.shape[0])))
         return xs, pvs
 
-    xs, pvs = run(b0.particles, jnp.asarray(actions, jnp.float32), jax.random.key(seed + 1))
-    xs = np.concatenate([np.asarray(b0.particles[None, :, :2]), np.asarray(xs)]).astype(np.float64)
-    return xs, np.concatenate([[1.0], np.asarray(pvs)])
+    def run(actions: np.ndarray):
+        xs, pvs = scan(b0.particles, jnp.asarray(actions, jnp.float32), jax.random.key(seed + 1))
+        xs = np.concatenate([np.asarray(b0.particles[None, :, :2]), np.asarray(xs)]).astype(np.float64)
+        return xs, np.concatenate([[1.0], np.asarray(pvs)])
+
+    return run
 
 
 def step_stats(px: np.ndarray, tx: np.ndarray) -> dict[str, float]:
@@ -154,8 +158,9 @@ def main(argv=None) -> int:
                                              noise_scale=scale), env, params, progress=False)
             vname = variant_name(Path(ck).parent, sampling, scale)
         res[vname] = {}
+        run = particle_runner(model, model_env, params, args.particles, args.seed)
         for name, acts in seqs.items():
-            xs, pv = model_particles(model, model_env, params, acts, args.particles, args.seed)
+            xs, pv = run(acts)
             tx, alive = truth[name]["x"], truth[name]["alive"]
             per = {}
             for h in range(args.length + 1):
