@@ -14,7 +14,10 @@ def table1():
 
 
 def _args(out, *extra):
-    return ["experiment=table1_smoke", "experiment.time_limit=3", "experiment.rollouts=6", f"out={out}", *extra]
+    # env=acrobot (the state ball): plans solve within seconds there, so the solved trials' records are checked;
+    # Table 1's default, the tip goal (env=acrobot_swingup), finds none in 3 s.
+    return ["experiment=table1_smoke", "env=acrobot", "experiment.time_limit=3", "experiment.rollouts=6", f"out={out}",
+            *extra]
 
 
 def test_table1_tiny_run_outputs_consistent(tmp_path, table1, capsys):

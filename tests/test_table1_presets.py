@@ -31,7 +31,7 @@ def _drop(cfg):
 @pytest.mark.parametrize("algorithm", ["robust", "standard"])
 def test_plan_cli_resolves_table1s_settings(table1, algorithm):
     c, env, planners = table1.load_config([])
-    pcfg, env_node, nms = _plan("env=acrobot", f"planner={algorithm}")
+    pcfg, env_node, nms = _plan("env=acrobot_swingup", f"planner={algorithm}")  # Table 1's default env
     assert _drop(pcfg) == _drop(planners[algorithm])
     assert env_from_config(env_node) == env_from_config(table1.algorithm_env_node(c, algorithm))
     assert nms == table1.algorithm_models_node(c, algorithm)["num_moment_samples"]
@@ -61,8 +61,8 @@ def test_acrobot_envs():
     assert {k: v for k, v in dataclasses.asdict(table.config).items()
             if k not in ("max_action_steps", "goal_radius", "goal_metric")} == {
         k: v for k, v in srrt.items() if k not in ("max_action_steps", "goal_radius", "goal_metric")}
-    # Table 1's default goal: the state ball of radius 2; env=acrobot_swingup the reference code's tip test,
-    # the tip within 0.1 link lengths of the upright, on the same system with the same planner.
+    # env=acrobot: the state ball of radius 2; env=acrobot_swingup (Table 1's default, issue 27) the reference
+    # code's tip test, the tip within 0.1 link lengths of the upright, on the same system with the same planner.
     assert table.config.goal_metric == "state"
     swing = env_from_config(_plan("env=acrobot_swingup", "planner=robust")[1])
     assert swing.config == dataclasses.replace(env_from_config(_plan("env=acrobot", "planner=robust")[1]).config,
@@ -74,3 +74,19 @@ def test_acrobot_envs():
     assert other.name == "acrobot_sparse_rrt" and other.config.goal_metric == "state"
     assert other.config == env_from_config(_plan("env=acrobot", "planner=robust")[1]).config
     assert pcfg == _plan("env=acrobot", "planner=robust")[0]
+
+
+def test_table1_defaults_to_the_reference_goal(table1):
+    """Issue 27: Table 1 and its SST peer plan to the reference code's tip goal unless told env=acrobot."""
+    from beliefjax.config import CONF_DIR
+
+    for overrides, metric in (([], "tip"), (["env=acrobot"], "state")):
+        c, _, _ = table1.load_config(overrides)
+        for algorithm in ("standard", "robust"):
+            env = env_from_config(table1.algorithm_env_node(c, algorithm))
+            assert (env.name, env.config.goal_metric, env.config.goal_radius) == ("acrobot", metric, 2.0)
+        assert c["out"].endswith(f"acrobot_{metric}_analytic")
+        sst = to_container(compose("sst_peer", [*overrides, f"hydra.searchpath=[file://{CONF_DIR}]"],
+                                   config_dir=table1.CONF_DIR))
+        assert (sst["env"]["goal_metric"], sst["env"]["max_action_steps"]) == (metric, 1)
+

@@ -27,8 +27,11 @@ from beliefjax.env import ActionSpace, Env, Goal, Obstacles, as_array, device_va
 
 GOAL_METRICS = ("state", "tip")
 HEURISTICS = ("tip", "goal_distance", "energy_tip")
-# The reference code's link length in its distance (sparse_rrt, src/systems/two_link_acrobot.cpp: LENGTH):
-# goal_metric "tip" measures the tips of unit links in these units.
+# The reference code's link length in its distance (sparse_rrt, src/systems/two_link_acrobot.cpp: LENGTH,
+# ``two_link_acrobot_t::distance``; sparse_rrt/systems/acrobot.py the same in Python): goal_metric "tip"
+# measures the tips of unit links in these units. Its planners test the goal with that distance alone
+# (src/motion_planners/sst.cpp, rrt.cpp: ``distance(x, goal) < goal_radius``), and its acrobot runs use
+# radius 2 (sparse_rrt/experiments/acrobot_experiments.py): the tip within 0.1 link lengths, any velocity.
 TIP_SCALE = 20.0
 
 
@@ -83,7 +86,10 @@ class AcrobotConfig:
     # state coordinates (rad, rad/s); "tip", the sparse_rrt / PRACSYS reference code's acrobot distance,
     # TIP_SCALE = 20 times the distance between the tips of unit links (its radius 2 is a tip within 0.1
     # link lengths of the upright tip), velocities free as there, unless ``goal_max_velocity`` bounds them:
-    # each rad/s of joint speed beyond it adds TIP_SCALE to the distance.
+    # each rad/s of joint speed beyond it adds TIP_SCALE to the distance. Free by default, as in the
+    # reference: the paper's "near-zero velocity" is not in its goal test, and the authors' own acrobot
+    # plans (andrewkimmel/beliefspaceplanning, gpup_gp_node/data/acrobot_test/*/acrobot_ao_rrt_traj*.txt)
+    # end with joint speeds of up to 1.44 rad/s.
     goal_metric: str = "state"
     goal_max_velocity: float = math.inf  # rad/s, for goal_metric "tip"
     # The planner's heuristic: "tip", the paper's task-space distance between the tip and the upright
@@ -287,7 +293,13 @@ class Acrobot(Env):
         """Distance to a goal centre (default: upright at rest), by ``goal_metric``. "state": angle
         differences wrapped to [-pi, pi), so theta1 = pi + 2 pi k are all the upright; "tip": TIP_SCALE
         times the distance between the tips of unit links (the reference code's), plus TIP_SCALE per rad/s
-        of joint speed difference beyond ``goal_max_velocity``."""
+        of joint speed difference beyond ``goal_max_velocity``.
+
+        The planner also bounds a node's remaining path length by ``goal_distance - radius`` (its cost
+        pruning once a solution exists, ``planner/search.py``). "state" never exceeds that length; "tip" can,
+        by up to 20 sqrt(5) (TIP_SCALE times the tip's largest gain in the joint angles), so with "tip" that
+        pruning may cut branches that lead to cheaper solutions; it does not act before the first solution
+        (Table 1 stops there)."""
         c = params.goal.center if center is None else center
         if self.config.goal_metric == "tip":
             d = TIP_SCALE * jnp.linalg.norm(unit_tip(x) - unit_tip(c))
@@ -308,7 +320,13 @@ class Acrobot(Env):
         """The paper's heuristic (Sec. 6.1.1): the distance between the tip and the tip of the goal
         configuration, in task space (m); with ``heuristic = "goal_distance"`` the goal test's distance to
         the goal centre instead; with "energy_tip" the tip distance plus ``heuristic_energy_weight`` times
-        ``|energy(x) - energy(goal centre)|``."""
+        ``|energy(x) - energy(goal centre)|``.
+
+        "tip" does not depend on ``goal_metric``: with unit links (the sparse_rrt constants) it is the
+        "tip" goal distance over TIP_SCALE, so it orders states as that goal test does, and it is at most
+        sqrt(5) times the state-space path length to the goal tip (the largest gain of the tip in the
+        joint angles), as under "state". "goal_distance" with goal_metric "tip" is TIP_SCALE times larger,
+        up to 20 sqrt(5) times that path length, and would outweigh the cost-to-come in selection."""
         if self.config.heuristic == "goal_distance":
             return self.goal_distance(params, x, goal.center)
         _, tip = self.joint_positions(params, x)

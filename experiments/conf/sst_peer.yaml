@@ -1,10 +1,10 @@
 # OMPL's SST on the acrobot (beliefjax.peers.sst): noiseless planning with the env's own dynamics,
 # validity and goal; every solved plan rolled out in the noisy env. Needs the peers extra.
-#   python -m experiments.acrobot.sst_peer                                  # Table 1's acrobot, 25 seeds, 60 s
+#   python -m experiments.acrobot.sst_peer                                  # Table 1's acrobot and goal, 25 seeds, 60 s
 #   python -m experiments.acrobot.sst_peer env=acrobot_book trials=25 time_limit=10 out=runs/sst_peer/book_10s
 #   python -m experiments.acrobot.sst_peer env=acrobot_sparse_rrt
 defaults:
-  - env: acrobot               # beliefjax/conf/env (Table 1's system; acrobot_book: the book acrobot)
+  - env: acrobot_swingup       # beliefjax/conf/env: Table 1's system and goal (acrobot: the state ball; acrobot_book)
   - _self_
 
 env:

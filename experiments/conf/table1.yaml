@@ -2,13 +2,17 @@
 #   python experiments/table1.py                                 # the true (analytic) model, 25 trials
 #   python experiments/table1.py models=acrobot_bnn              # MC-dropout BNN + failure classifier
 #   python experiments/table1.py experiment=table1_smoke         # seconds: the whole pipeline
-# The system is env=acrobot (beliefjax/conf/env/acrobot.yaml: the sparse_rrt constants, sampled control
-# durations, the goal). Its planning settings are the preset the plan CLI reads too
-# (beliefjax/conf/planning/<env>.yaml, by_algorithm/<env>_<algorithm>.yaml), placed at experiment. and
+#   python experiments/table1.py env=acrobot                     # the state ball of radius 2 instead
+# The system is env=acrobot_swingup (beliefjax/conf/env/acrobot_swingup.yaml): env=acrobot's system (the
+# sparse_rrt constants, sampled control durations) with the reference code's goal test, the tip within 0.1
+# link lengths of upright (goal_metric tip, radius 2; issue 27). env=acrobot: the same system with the
+# angle-wrapped state ball of radius 2, which admits the arm near horizontal. Its planning settings are
+# the preset the plan CLI reads too (beliefjax/conf/planning/<env>.yaml, by_algorithm/<env>_<algorithm>.yaml;
+# acrobot_swingup's are acrobot's), placed at experiment. and
 # experiment.by_algorithm.<algorithm>. (planner, env, num_moment_samples); the experiment file and the
 # command line win over them.
 defaults:
-  - env: acrobot                             # beliefjax/conf/env
+  - env: acrobot_swingup                     # beliefjax/conf/env (env=acrobot: the state ball)
   - models: analytic                         # experiments/conf/models: transition model + classifier
   - planner@planners.standard: standard      # beliefjax/conf/planner, one node per algorithm
   - planner@planners.robust: robust
@@ -19,4 +23,4 @@ defaults:
   - _self_
 
 # experiments/table1.py adds the package's configs (beliefjax/conf) to Hydra's search path.
-out: runs/table1/${env.name}_${env.goal_metric}_${models.kind}   # env=acrobot_swingup: the tip goal
+out: runs/table1/${env.name}_${env.goal_metric}_${models.kind}   # acrobot_tip_analytic; env=acrobot: acrobot_state_analytic

@@ -1,6 +1,7 @@
 # The acrobot of Table 1 (docs/acrobot.md, "Table 1"): the sparse_rrt / PRACSYS constants
 # (acrobot_sparse_rrt.yaml; the book acrobot's +-1 N m swing-up found no solution within 60 s here),
-# sampled control durations and Table 1's default goal (the state ball; env=acrobot_swingup: the swing-up). The book acrobot (the dataclass defaults,
+# sampled control durations and the angle-wrapped state ball of radius 2 as the goal (Table 1's default
+# goal is env=acrobot_swingup's, the reference code's tip test, issue 27). The book acrobot (the dataclass defaults,
 # beliefjax.make("acrobot")) is env=acrobot_book. The registry name stays "acrobot", so checkpoints
 # trained on this system stay valid.
 #   python -m beliefjax.plan env=acrobot                 # with its planning preset, conf/planning/acrobot.yaml
