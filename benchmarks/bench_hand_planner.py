@@ -173,15 +173,16 @@ def profile(model, env, params, cfg, belief, reps: int) -> dict:
         out["skip_predicted_dominated"] = _time(jax.jit(lambda t, c, s: S.skip_predicted_dominated(
             t, c, s, sp, goal_dim=problem.goal_dim, scale=problem.dominance_scale)), tree, cand, sel, reps=reps)
     out["pick_actions"] = _time(jax.jit(lambda t, c, s: S.pick_actions(t, c, s)), tree, cand, sel, reps=reps)
-    _, u, pair = S.pick_actions(tree, cand, sel)
+    _, u, r, pair = S.pick_actions(tree, cand, sel)
     u = jnp.where(pair[:, None], u, problem.space.actions[0].astype(jnp.float32))
+    r = jnp.where(pair, r, 1)
 
     # The expansion, whole and in parts (one belief of M particles per pair, vmapped as the step does).
     x = tree.nodes.particles[sel.nodes]
     keys = jax.random.split(k_prop, K)
     vm = lambda f: jax.jit(jax.vmap(f))  # noqa: E731
-    out["expand"] = _time(jax.jit(lambda t, s, uu: S.expand(t, s, uu, problem, sp, static=static, env=env,
-                                                                key=k_prop)), tree, sel, u, reps=reps)
+    out["expand"] = _time(jax.jit(lambda t, s, uu, rr: S.expand(t, s, uu, rr, problem, sp, static=static, env=env,
+                                                                    key=k_prop)), tree, sel, u, r, reps=reps)
     out["expand.classifier"] = _time(vm(lambda p, uu: model.validity.p_success_particles(
         model.validity_params, p, uu)), x, u, reps=reps)
     out["expand.transition"] = _time(vm(lambda p, uu, k: model.transition.sample_particles(
@@ -194,8 +195,8 @@ def profile(model, env, params, cfg, belief, reps: int) -> dict:
         num_seeds=static.mean_shift_seeds, distance=dist)), x, reps=reps)
     out["expand.goal_fraction"] = _time(vm(lambda p: goal_fraction(p, goal, problem.goal_dim, distance=dist)), x,
                                         reps=reps)
-    children = jax.jit(lambda t, s, uu: S.expand(t, s, uu, problem, sp, static=static, env=env, key=k_prop))(
-        tree, sel, u)
+    children = jax.jit(lambda t, s, uu, rr: S.expand(t, s, uu, rr, problem, sp, static=static, env=env,
+                                                     key=k_prop))(tree, sel, u, r)
     out["prune"] = _time(jax.jit(lambda t, ch, pr: S.prune(t, ch, pr, problem, sp)), tree, children, pair, reps=reps)
     verdict = S.prune(tree, children, pair, problem, sp)
     skipped = jnp.zeros((), jnp.int32)

@@ -64,7 +64,7 @@ class GPConfig:
     variance (normalised units; keeps float32 factorisations stable where the data is noiseless);
     chunk: queries per bounded batch of per-particle GP solves; solver: how a per-query GP solve is done,
     "cholesky" (LAPACK / cuSOLVER; 2.0x the other on the 2-core CPU) or "blocked" (``inv_quad_form``,
-    matrix products only, meant for GPUs; not yet timed on one), the same numbers to float32 rounding;
+    matrix products only, meant for GPUs: docs/BENCHMARKS.md has its GPU figure), the same numbers to float32 rounding;
     query_block: queries
     per bounded batch of the neighbour search (larger on a GPU); use_failed: train on the transitions
     that ended in failure too (their x_next is a draw of the same dynamics).
@@ -210,6 +210,12 @@ def tri_inv(L: jax.Array, leaf: int = 7) -> jax.Array:
     return jnp.concatenate([top, jnp.concatenate([low, d_inv], axis=-1)], axis=-2)
 
 
+# Full-precision matrix products for the elimination: at JAX's default precision a GPU multiplies
+# float32 matrices in TF32 (10-bit mantissa), and the Schur complements of a well-conditioned 102 x 102
+# kernel matrix then lose positivity (NaN pivots: every particle non-finite on an H100, 2026-12-21).
+_EXACT = jax.lax.Precision.HIGHEST
+
+
 def inv_quad_form(A: jax.Array, b: jax.Array, block: int = 16) -> jax.Array:
     """b^T A^-1 b (..., r, r) for A (..., n, n) positive definite and b (..., n, r), without a factor.
 
@@ -218,8 +224,7 @@ def inv_quad_form(A: jax.Array, b: jax.Array, block: int = 16) -> jax.Array:
     by one matrix product; after the last block the accumulated products of the eliminated right-hand
     sides are b^T A^-1 b. Only batched matrix products and fused elementwise work, no LAPACK or
     cuSOLVER call, so on a GPU it should run at matrix-product speed, where the batched Cholesky of
-    the per-particle path reached 1.75e6 particle-steps/s on an H200 (docs/BENCHMARKS.md); it has not
-    been timed on a GPU yet (``benchmarks/device_all.sh solvers``). On the CPU LAPACK's Cholesky is
+    the per-particle path reached 1.75e6 particle-steps/s on an H200 (docs/BENCHMARKS.md). On the CPU LAPACK's Cholesky is
     2.0x faster (21,693 against 10,728 matrices 102 x 102 per second, ``benchmarks/bench_gp_bounds.py``).
     """
     n, r = A.shape[-1], b.shape[-1]
@@ -235,10 +240,10 @@ def inv_quad_form(A: jax.Array, b: jax.Array, block: int = 16) -> jax.Array:
             rows.append(row * jax.lax.rsqrt(row[..., :1]))
         W = jnp.stack([w[..., s - p:] for p, w in enumerate(rows)], axis=-2)  # L11^-1 [A12 | b1]
         Wk, Wb = W[..., : n - s], W[..., n - s:]
-        acc = acc + jnp.swapaxes(Wb, -1, -2) @ Wb
+        acc = acc + jnp.matmul(jnp.swapaxes(Wb, -1, -2), Wb, precision=_EXACT)
         if n == s:
             break
-        M = M[..., s:, s:] - jnp.swapaxes(Wk, -1, -2) @ W  # the Schur complement, with its b
+        M = M[..., s:, s:] - jnp.matmul(jnp.swapaxes(Wk, -1, -2), W, precision=_EXACT)  # the Schur complement
         n -= s
     return acc
 
