@@ -53,7 +53,9 @@ def _start(args, outs, cache):
     port = _free_port()
     env = dict(os.environ, JAX_PLATFORMS="cpu", JAX_COMPILATION_CACHE_DIR=str(cache),
                JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS="0", JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES="0")
-    env.pop("XLA_FLAGS", None)  # one device per process
+    # one device per process; the test process's other XLA flags kept, so both sides compile alike
+    flags = [f for f in os.environ.get("XLA_FLAGS", "").split() if "xla_force_host_platform_device_count" not in f]
+    env["XLA_FLAGS"] = " ".join(flags)
     return [subprocess.Popen([sys.executable, "-m", "beliefjax.collect", *args, f"out={out}", "distributed=true",
                               f"coordinator_address=127.0.0.1:{port}", "num_processes=2", f"process_id={i}"],
                              env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

@@ -76,7 +76,11 @@ SCRIPT = textwrap.dedent(
 @pytest.fixture(scope="module")
 def two_device_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("sharded")
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu")
+    # MJX runs 50 physics steps a transition: here the optimised build (tests/conftest.py compiles without
+    # LLVM's passes) is cheaper overall; both sides of each comparison run in this one process
+    flags = [f for f in os.environ.get("XLA_FLAGS", "").split() if "xla_backend_optimization_level" not in f]
+    env = dict(os.environ, XLA_FLAGS=" ".join([*flags, "--xla_force_host_platform_device_count=2"]),
+               JAX_PLATFORMS="cpu")
     proc = subprocess.run([sys.executable, "-c", SCRIPT, str(root / "out"), str(root / "cache")], env=env,
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-4000:]
