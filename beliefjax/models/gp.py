@@ -223,9 +223,9 @@ def inv_quad_form(A: jax.Array, b: jax.Array, block: int = 16) -> jax.Array:
     written out row by row (elementwise work over the batch), and the rest of the matrix is updated
     by one matrix product; after the last block the accumulated products of the eliminated right-hand
     sides are b^T A^-1 b. Only batched matrix products and fused elementwise work, no LAPACK or
-    cuSOLVER call, so on a GPU it should run at matrix-product speed, where the batched Cholesky of
-    the per-particle path reached 1.75e6 particle-steps/s on an H200 (docs/BENCHMARKS.md). On the CPU LAPACK's Cholesky is
-    2.0x faster (21,693 against 10,728 matrices 102 x 102 per second, ``benchmarks/bench_gp_bounds.py``).
+    cuSOLVER call. On an H100 the per-particle GP runs at the same rate with it as with cuSOLVER's
+    batched Cholesky (1.25e6 against 1.26e6 particle-steps/s, docs/BENCHMARKS.md). On the CPU LAPACK's
+    Cholesky is 2.0x faster (21,693 against 10,728 matrices 102 x 102 per second, ``benchmarks/bench_gp_bounds.py``).
     """
     n, r = A.shape[-1], b.shape[-1]
     M = jnp.concatenate([A, b], axis=-1)
