@@ -40,6 +40,7 @@ SCHEMAS: dict[str, tuple[str, dict[str, type]]] = {
     "env/point2d": ("beliefjax.envs.point2d:Point2DConfig", {"name": str}),
     "env/acrobot": ("beliefjax.envs.acrobot:AcrobotConfig", {"name": str}),
     "env/hand": ("beliefjax.envs.hand:HandConfig", {"name": str}),
+    "env/t42": ("beliefjax.envs.t42:T42Config", {"name": str}),
     "model/gp": ("beliefjax.models.gp:GPConfig", {"type": str}),
     "model/bnn": ("beliefjax.models.bnn:BNNConfig", {"type": str}),
     "model/classifier": ("beliefjax.models.classifier:ClassifierConfig", {"type": str}),

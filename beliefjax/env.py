@@ -208,6 +208,13 @@ class Env(abc.ABC):
     def has_success_probability(self) -> bool:
         return type(self).success_probability is not Env.success_probability
 
+    @property
+    def simulated(self) -> bool:
+        """Whether ``step`` is a true system (a simulator) that rollouts, collection and model reports
+        may run. False for a system known only from recordings (a real hand, ``envs/t42``): its ``step``
+        raises, and planning uses learned models only."""
+        return True
+
     # -- beliefs -----------------------------------------------------------------------------
     def initial_belief(self, params: Params, num_particles: int, *, key: jax.Array) -> Belief:
         """The start belief b_0 as ``num_particles`` particles."""

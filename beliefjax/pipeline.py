@@ -181,7 +181,8 @@ class PlanRollout(NamedTuple):
 def plan_and_rollout(model: BeliefModel, env: Env, config: PlannerConfig, *, params: Any = None, rollouts: int = 100,
                      reach_radius: float = 0.1, progress: bool = False) -> PlanRollout:
     """Plan from the start belief with ``config`` and roll a found plan out ``rollouts`` times. The
-    plan's predicted reach (``PlanResult.outcome``) uses the rollouts' ``reach_radius``.
+    plan's predicted reach (``PlanResult.outcome``) uses the rollouts' ``reach_radius``. An env without
+    a true system (``env.simulated`` false: a real hand known from recordings) is not rolled out.
 
     The keys come from ``config.seed``: ``(start belief, rollouts) = split(key(seed))``; the planner's
     own key is ``key(seed)``.
@@ -191,7 +192,7 @@ def plan_and_rollout(model: BeliefModel, env: Env, config: PlannerConfig, *, par
     res = plan(model, env, start_belief(env, params, config, key=k_b), config, env_params=params,
                reach_radius=reach_radius, progress=progress)
     ro = rollout(env, res.step_actions, key=k_r, num_rollouts=rollouts, reach_radius=reach_radius,
-                 params=params) if res.solved else None
+                 params=params) if res.solved and env.simulated else None
     return PlanRollout(res, ro)
 
 

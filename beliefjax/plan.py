@@ -78,6 +78,8 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"reached: within {o.reach_radius:g} of the goal)")
     if ro is not None:
         print(f"rollouts: {ro.stats()}")
+    elif not env.simulated:
+        print(f"rollouts: none (env {env.name!r} has no true system; a real hand is needed to execute the plan)")
     if c.get("out"):
         out = Path(c["out"])
         out.parent.mkdir(parents=True, exist_ok=True)

@@ -92,6 +92,9 @@ def rollout(env: Env, actions: np.ndarray | jax.Array, *, key: jax.Array, num_ro
             reach_radius: float = 0.1, params: Any = None, goal: Goal | None = None) -> RolloutResult:
     """Execute ``actions`` (T, m) ``num_rollouts`` times in the true env; metrics against ``goal``
     (default: the env's goal centre) with radius ``reach_radius``."""
+    if not env.simulated:
+        raise ValueError(f"rollout: env {env.name!r} has no true system to execute a plan in (a real hand is "
+                         "needed); its plans carry only their predicted validity and reach")
     if not (isinstance(num_rollouts, int) and num_rollouts >= 1):
         raise ValueError(f"rollout: num_rollouts = {num_rollouts!r} must be an integer >= 1")
     if not reach_radius > 0:

@@ -60,7 +60,7 @@ def _reference_env(manifest: dict):
         from beliefjax.env import Env
 
         env = env_from_config(dict(manifest["collect"]["env_config"], name=manifest["env"]))
-        if type(env).observe is not Env.observe:
+        if type(env).observe is not Env.observe or not env.simulated:  # no simulator: nothing to compare with
             return None
         return env
     except Exception:  # noqa: BLE001 - the reference is optional; any problem means "no reference"

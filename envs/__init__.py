@@ -20,6 +20,7 @@ _FACTORIES: dict[str, str | Callable[..., Any]] = {
     "acrobot": "beliefjax.envs.acrobot:make_acrobot",
     "acrobot_sparse_rrt": "beliefjax.envs.acrobot:make_acrobot_sparse_rrt",
     "hand": "beliefjax.envs.hand:make_hand",
+    "t42": "beliefjax.envs.t42:make_t42",
 }
 
 
