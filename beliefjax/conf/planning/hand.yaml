@@ -11,6 +11,10 @@ planner:
   goal_radius: 7.0           # mm, planning (the authors')
   dominance_radius: 0.5      # mm (and loads weighted by the env's dominance_scale)
   selection_temperature: 5.0 # on cost + heuristic in mm
+  # 8 steps in one compiled call: the hand's step costs about 2.4 ms, the call's dispatch about 1.6 ms more
+  # (its params hold the MJX model); 1.48x the expansions/s of 1 step a call, trees identical bit for bit at
+  # a budget divisible by 8 (docs/BENCHMARKS.md, 2026-12-21); time limits are checked every 8 x 8 steps
+  iterations_per_call: 8
 transition: runs/hand2m4/bnn/model.msgpack
 validity: runs/hand2m4/classifier/model.msgpack
 workspace:
