@@ -1,5 +1,7 @@
 """The local GP against an exact float64 GP (scikit-learn) on the same neighbour set (cKDTree)."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -35,8 +37,9 @@ def make_batch(n=1500, seed=0, dtype=np.float64):
                            step=(np.arange(n) % 10).astype(np.int32))
 
 
-def sklearn_reference(params, hyper, x, u, k=K):
-    """Exact GP per output dimension on the cKDTree neighbours of the normalised query."""
+def sklearn_reference(params, hyper, x, u, k=K, local_mean=False):
+    """Exact GP per output dimension on the cKDTree neighbours of the normalised query (with
+    ``local_mean``: on their targets less the neighbours' mean, which is added back)."""
     norm = params.norm
     pts = np.asarray(params.index.points, np.float64)
     targets = np.asarray(params.targets, np.float64)
@@ -48,9 +51,10 @@ def sklearn_reference(params, hyper, x, u, k=K):
                                                                               "fixed") \
             + WhiteKernel(np.exp(float(hyper.log_sn2[j])), "fixed")
         gpr = GaussianProcessRegressor(kern, alpha=1e-6, optimizer=None, normalize_y=False)
-        gpr.fit(pts[nb], targets[nb, j])
+        mu = targets[nb, j].mean() if local_mean else 0.0
+        gpr.fit(pts[nb], targets[nb, j] - mu)
         m, s = gpr.predict(z[None], return_std=True)
-        mean.append(m[0])
+        mean.append(m[0] + mu)
         var.append(s[0] ** 2)
     om, os_ = np.asarray(norm.out_mean, np.float64), np.asarray(norm.out_std, np.float64)
     return x + om + os_ * np.array(mean), os_**2 * np.array(var)
@@ -84,6 +88,32 @@ def test_local_gp_equals_exact_gp(x64, dtype, rtol, solver):
         rm, rv = sklearn_reference(params, params.hyper, xs[i].astype(np.float64), us[i].astype(np.float64))
         np.testing.assert_allclose(np.asarray(mean[i], np.float64) - xs[i], rm - xs[i], rtol=rtol, atol=rtol * 1e-2)
         np.testing.assert_allclose(np.asarray(var[i], np.float64), rv, rtol=rtol)
+
+
+def test_local_prior_mean_equals_exact_gp_with_that_mean(x64):
+    """``local_mean``: each local GP's prior mean is its neighbours' mean target; per query (the
+    "particle" mode) and at the belief mean (the "mean" mode), against the exact GP on the same
+    neighbours; with weak signal against noise it differs from the zero-mean GP, which shrinks to 0."""
+    batch = make_batch()
+    model, params, _ = fit_gp(batch, _cfg(local_mean=True), key=jax.random.key(0), progress=False)
+    assert model.local_mean
+    xs, us = _queries(batch)
+    mean, var = jax.jit(jax.vmap(model.predict, in_axes=(None, 0, 0)))(params, jnp.asarray(xs), jnp.asarray(us))
+    zero = dataclasses.replace(model, local_mean=False)
+    mean0, var0 = jax.jit(jax.vmap(zero.predict, in_axes=(None, 0, 0)))(params, jnp.asarray(xs), jnp.asarray(us))
+    assert np.max(np.abs(np.asarray(mean) - np.asarray(mean0))) > 1e-4  # the prior mean matters here
+    np.testing.assert_allclose(np.asarray(var), np.asarray(var0), rtol=1e-9)  # the variance does not change
+    for i in range(len(xs)):
+        rm, rv = sklearn_reference(params, params.hyper, xs[i], us[i], local_mean=True)
+        np.testing.assert_allclose(np.asarray(mean[i]) - xs[i], rm - xs[i], rtol=1e-6, atol=1e-8)
+        np.testing.assert_allclose(np.asarray(var[i]), rv, rtol=1e-6)
+    # the "mean" mode: neighbours at the particles' mean, so one particle there is the same query
+    shared = model.with_neighbor_mode("mean")
+    for i in range(3):
+        m1, v1 = shared.predict_particles(params, jnp.asarray(xs[i])[None], jnp.asarray(us[i]))
+        rm, rv = sklearn_reference(params, params.hyper, xs[i], us[i], local_mean=True)
+        np.testing.assert_allclose(np.asarray(m1[0]) - xs[i], rm - xs[i], rtol=1e-6, atol=1e-8)
+        np.testing.assert_allclose(np.asarray(v1[0]), rv, rtol=1e-6)
 
 
 @pytest.fixture(scope="module")

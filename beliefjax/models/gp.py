@@ -66,7 +66,11 @@ class GPConfig:
     "cholesky" (LAPACK / cuSOLVER; 2.0x the other on the 2-core CPU) or "blocked" (``inv_quad_form``,
     matrix products only, meant for GPUs: docs/BENCHMARKS.md has its GPU figure), the same numbers to float32 rounding;
     query_block: queries
-    per bounded batch of the neighbour search (larger on a GPU); use_failed: train on the transitions
+    per bounded batch of the neighbour search (larger on a GPU); local_mean: the prior mean of each local
+    GP is its neighbours' mean target (a constant per output), not the training set's (zero after
+    normalisation): the posterior mean then shrinks towards the local motion rather than towards no
+    motion where the signal is weak against the noise (eq. (1) on ``y - mean(y)``, plus that mean; the
+    variance is unchanged); use_failed: train on the transitions
     that ended in failure too (their x_next is a draw of the same dynamics).
     """
 
@@ -92,6 +96,7 @@ class GPConfig:
     query_block: int = 2048
     use_failed: bool = True
     cell_quantile: float = 0.9
+    local_mean: bool = False
 
     def __post_init__(self):
         if self.hyper_mode not in HYPER_MODES:
@@ -301,6 +306,12 @@ def log_marginal_likelihood(log_ls, log_sf2, log_sn2, X, y, jitter: float) -> ja
     return gaussian_loglik(K, y)
 
 
+def prior_mean(Y: jax.Array, local: bool) -> jax.Array:
+    """A local GP's constant prior mean (n,) for its neighbours' targets Y (k, n): their mean where
+    ``local``, else zero."""
+    return jnp.mean(Y, axis=0) if local else jnp.zeros(Y.shape[-1], Y.dtype)
+
+
 def neighborhood_lml(h: GPHyper, X: jax.Array, Y: jax.Array, jitter: float) -> jax.Array:
     """Sum over output dimensions of the LML of one neighbourhood: h (n, d) hyper, X (k, d), Y (k, n)."""
     lml = jax.vmap(lambda ls, sf, sn, y: log_marginal_likelihood(ls, sf, sn, X, y, jitter))(
@@ -329,6 +340,8 @@ class LocalGP(ModelDims, TransitionModel):
     solver: str = "cholesky"
     # params hold a ``GuideCache`` (built by ``fit_gp`` in "anchors" mode, or by ``with_guide``)
     guide: bool = False
+    # each local GP's prior mean is its neighbours' mean target (``GPConfig.local_mean``)
+    local_mean: bool = False
 
     model_type: ClassVar[str] = "gp"
 
@@ -372,8 +385,15 @@ class LocalGP(ModelDims, TransitionModel):
         _, pos = knn(self.index_spec, params.index, z, self.k)
         return params.index.points[pos], params.targets[pos]
 
+    def prior_mean(self, Y: jax.Array) -> jax.Array:
+        """The local GP's prior mean (n,) for neighbour targets Y (k, n): their mean with
+        ``local_mean``, else zero (the normalised training set's)."""
+        return prior_mean(Y, self.local_mean)
+
     def _predict_z(self, params: GPParams, z: jax.Array) -> tuple[jax.Array, jax.Array]:
         X, Y = self.neighbors(params, z)
+        mu = self.prior_mean(Y)
+        Y = Y - mu
         h = self.hyper_at(params, z)
 
         def one(ls, sf, sn, y):
@@ -395,7 +415,8 @@ class LocalGP(ModelDims, TransitionModel):
                 vv, vw = v @ v, v @ w
             return vw, jnp.maximum(jnp.exp(sf) - vv, 0.0) + jnp.exp(sn)
 
-        return jax.vmap(one)(h.log_ls, h.log_sf2, h.log_sn2, Y.T)
+        mean, var = jax.vmap(one)(h.log_ls, h.log_sf2, h.log_sn2, Y.T)
+        return mean + mu, var
 
     def predict(self, params: GPParams, x: jax.Array, u: jax.Array) -> tuple[jax.Array, jax.Array]:
         """(mean, var) of x_next, each (n,), for x (n,), u (m,); this query's own neighbours."""
@@ -419,7 +440,7 @@ class LocalGP(ModelDims, TransitionModel):
         X = params.index.points[params.guide.pos[a]]
         h = jax.tree.map(lambda v: v[a], params.hyper)
         mean = jax.vmap(lambda ls, sf, al: se_kernel(ls, sf, z[None], X)[0] @ al)(
-            h.log_ls, h.log_sf2, params.guide.alpha[a])
+            h.log_ls, h.log_sf2, params.guide.alpha[a]) + self.prior_mean(params.targets[params.guide.pos[a]])
         return params.norm.next_state(x, mean, jnp.zeros_like(mean))[0]
 
     def sample_next(self, params: GPParams, x, u, *, key, particle=0):
@@ -444,14 +465,15 @@ class LocalGP(ModelDims, TransitionModel):
         zs = params.norm.inputs(particles, jnp.broadcast_to(u, particles.shape[:-1] + u.shape[-1:]))
         zbar = params.norm.inputs(jnp.mean(particles, axis=0), u)
         X, Y = self.neighbors(params, zbar)
+        mu = self.prior_mean(Y)
         h = self.hyper_at(params, zbar)
 
         def one(ls, sf, sn, y):
             Li, beta = solve(factor(ls, sf, sn, X, self.jitter), y)
             return posterior(ls, sf, sn, X, Li, beta, zs)
 
-        mean, var = jax.vmap(one)(h.log_ls, h.log_sf2, h.log_sn2, Y.T)  # (n, M)
-        return params.norm.next_state(particles, mean.T, var.T)
+        mean, var = jax.vmap(one)(h.log_ls, h.log_sf2, h.log_sn2, (Y - mu).T)  # (n, M)
+        return params.norm.next_state(particles, mean.T + mu, var.T)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -525,7 +547,8 @@ def _gather_neighbors(spec: IndexSpec, k: int, index: NeighborIndex, targets: ja
 
 
 def _neighborhoods(model: LocalGP, params: GPParams, centers: np.ndarray, chunk: int = 2048):
-    """(R, k, d) inputs and (R, k, n) targets of the k nearest neighbours of each centre.
+    """(R, k, d) inputs and (R, k, n) targets of the k nearest neighbours of each centre (less
+    their local prior mean, ``LocalGP.prior_mean``).
 
     One jitted search (cached on the index's static spec and k) for every call of a fit.
     """
@@ -534,7 +557,7 @@ def _neighborhoods(model: LocalGP, params: GPParams, centers: np.ndarray, chunk:
         X, Y = _gather_neighbors(model.index_spec, model.k, params.index, params.targets,
                                  jnp.asarray(centers[i:i + chunk]))
         Xs.append(X)
-        Ys.append(Y)
+        Ys.append(Y - jax.vmap(model.prior_mean)(Y)[:, None])  # the fit sees what prediction does
     return jnp.concatenate(Xs), jnp.concatenate(Ys)
 
 
@@ -545,6 +568,7 @@ def _solve_anchors(model: LocalGP, params: GPParams, chunk: int) -> GuideCache:
     def one(p: GPParams, z, log_ls, log_sf2, log_sn2):
         pos = knn(model.index_spec, p.index, z, model.k)[1]
         X, Y = p.index.points[pos], p.targets[pos]
+        Y = Y - model.prior_mean(Y)
         alpha = jax.vmap(lambda ls, sf, sn, y: jax.scipy.linalg.cho_solve(
             (factor(ls, sf, sn, X, model.jitter), True), y))(log_ls, log_sf2, log_sn2, Y.T)
         return pos.astype(jnp.int32), alpha
@@ -592,7 +616,7 @@ def fit_gp(batch: TransitionBatch, cfg: GPConfig | dict | None = None, *, key: j
                  jnp.full((n,), math.log(cfg.init_signal_var), dtype),
                  jnp.full((n,), math.log(cfg.init_noise_var), dtype))
     model = LocalGP(n=n, m=m, index_spec=spec, k=cfg.k, hyper_mode="global", neighbor_mode=cfg.neighbor_mode,
-                    jitter=cfg.jitter, chunk=cfg.chunk, solver=cfg.solver)
+                    jitter=cfg.jitter, chunk=cfg.chunk, solver=cfg.solver, local_mean=cfg.local_mean)
     params = GPParams(norm, index, targets, h0)
     info: dict[str, Any] = dict(n_train=n_rows, index=spec.to_dict(), build_s=round(time.monotonic() - t0, 3))
 
