@@ -99,6 +99,24 @@ def propagate(model: BeliefModel, belief: Belief, u: jax.Array, *, key: jax.Arra
     return Belief(x_next), p_valid
 
 
+def propagate_sequence(model: BeliefModel, belief: Belief, actions: jax.Array, *, key: jax.Array,
+                       env: Env | None = None, env_params: Any = None) -> tuple[jax.Array, jax.Array]:
+    """Alg. 1 along an action sequence (T, m), one ``lax.scan``: the particles after each step
+    (T, M, n) and the path's p_valid so far, the product of the steps' (T,). Step t uses the t-th key of
+    ``jax.random.split(key, T)``."""
+
+    def body(carry, inp):
+        x, pv = carry
+        u, k = inp
+        b, p = propagate(model, Belief(x), u, key=k, env=env, env_params=env_params)
+        return (b.particles, pv * p), (b.particles, pv * p)
+
+    x0 = belief.particles
+    _, (xs, pvs) = jax.lax.scan(body, (x0, jnp.ones((), x0.dtype)),
+                                (actions, jax.random.split(key, actions.shape[0])))
+    return xs, pvs
+
+
 def expected_p_valid(model: BeliefModel, belief: Belief, u: jax.Array,
                      validity_threshold: float | None = None) -> jax.Array:
     """The classifier's expected ``p_valid`` of a step: mean ``p_s`` over the particles (or the

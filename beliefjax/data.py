@@ -55,16 +55,22 @@ def sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def shard_bytes(arrays: Mapping[str, np.ndarray]) -> bytes:
-    """The exact bytes of a shard file (``np.savez`` output is deterministic)."""
+def npz_bytes(arrays: Mapping[str, np.ndarray], fields: Mapping[str, tuple[type, int]], what: str = "shard") -> bytes:
+    """The exact bytes of an ``.npz`` of ``fields`` (name: (dtype, ndim)) from ``arrays`` (``np.savez``
+    output is deterministic)."""
     checked = {}
-    for name, (dtype, _) in FIELDS.items():
+    for name, (dtype, _) in fields.items():
         if name not in arrays:
-            raise DatasetError(f"shard is missing field {name!r}")
+            raise DatasetError(f"{what} is missing field {name!r}")
         checked[name] = np.ascontiguousarray(arrays[name], dtype=dtype)
     buf = io.BytesIO()
     np.savez(buf, **checked)
     return buf.getvalue()
+
+
+def shard_bytes(arrays: Mapping[str, np.ndarray]) -> bytes:
+    """The exact bytes of a shard file."""
+    return npz_bytes(arrays, FIELDS)
 
 
 def shard_digest(arrays: Mapping[str, np.ndarray]) -> str:
@@ -79,21 +85,24 @@ def write_shard(path: Path, arrays: Mapping[str, np.ndarray]) -> str:
     return hashlib.sha256(raw).hexdigest()
 
 
-def read_manifest(root: Path) -> dict:
+def read_manifest(root: Path, fmt: str = FORMAT, version: int = FORMAT_VERSION,
+                  what: str = "a beliefjax dataset") -> dict:
+    """The manifest of ``root``, checked to be of format ``fmt`` at ``version`` (``what``: the kind of
+    directory a missing manifest means it is not)."""
     root = Path(root)
     path = root / MANIFEST
     if not path.is_file():
-        raise DatasetError(f"{path}: no manifest; {root} is not a beliefjax dataset")
+        raise DatasetError(f"{path}: no manifest; {root} is not {what}")
     try:
         manifest = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise DatasetError(f"{path}: manifest is not valid JSON ({e})") from None
-    if manifest.get("format") != FORMAT:
-        raise DatasetError(f"{path}: format is {manifest.get('format')!r}, expected {FORMAT!r}")
-    if manifest.get("format_version") != FORMAT_VERSION:
+    if manifest.get("format") != fmt:
+        raise DatasetError(f"{path}: format is {manifest.get('format')!r}, expected {fmt!r}")
+    if manifest.get("format_version") != version:
         raise DatasetError(
             f"{path}: format_version is {manifest.get('format_version')!r}; this beliefjax reads "
-            f"version {FORMAT_VERSION}"
+            f"version {version}"
         )
     return manifest
 
@@ -121,19 +130,27 @@ def config_diff(old: dict | None, new: dict) -> list[str]:
     return sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
 
 
-def read_shard(path: Path, expected_sha256: str | None = None, expected_len: int | None = None,
-               state_dim: int | None = None, action_dim: int | None = None) -> dict[str, np.ndarray]:
-    """Read and check one shard: checksum, fields, dtypes, shapes and length."""
+def read_npz(path: Path, expected_sha256: str | None = None,
+             missing: str = "listed in the manifest but missing") -> dict[str, np.ndarray]:
+    """The arrays of an ``.npz`` file, after checking that it exists (else ``missing``) and, if given,
+    its sha256; ``DatasetError`` naming the file otherwise."""
     path = Path(path)
     if not path.is_file():
-        raise DatasetError(f"{path}: shard listed in the manifest is missing")
+        raise DatasetError(f"{path}: {missing}")
     if expected_sha256 is not None and sha256(path) != expected_sha256:
         raise DatasetError(f"{path}: checksum mismatch (file truncated, corrupt or replaced)")
     try:
         with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
+            return {k: z[k] for k in z.files}
     except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
         raise DatasetError(f"{path}: cannot be read as .npz ({e})") from None
+
+
+def read_shard(path: Path, expected_sha256: str | None = None, expected_len: int | None = None,
+               state_dim: int | None = None, action_dim: int | None = None) -> dict[str, np.ndarray]:
+    """Read and check one shard: checksum, fields, dtypes, shapes and length."""
+    path = Path(path)
+    arrays = read_npz(path, expected_sha256, "shard listed in the manifest is missing")
     n = None
     for name, (dtype, ndim) in FIELDS.items():
         if name not in arrays:

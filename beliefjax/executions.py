@@ -20,16 +20,13 @@ execution ended in a failure at its last state. ``source`` indexes the manifest'
 from __future__ import annotations
 
 import hashlib
-import io
-import json
-import zipfile
 from pathlib import Path
 
 import numpy as np
 from flax import struct
 
 from beliefjax import data
-from beliefjax.data import DatasetError, sha256
+from beliefjax.data import DatasetError
 from beliefjax.io import atomic_write, write_json
 
 FORMAT = "beliefjax-executions"
@@ -101,9 +98,7 @@ def write(out: Path, arrays: dict[str, np.ndarray], manifest: dict) -> dict:
     """Write ``executions.npz`` and then the manifest (format, file and counts filled in), each
     atomically; returns the manifest."""
     out = Path(out)
-    buf = io.BytesIO()
-    np.savez(buf, **{k: np.ascontiguousarray(arrays[k], dtype=d) for k, (d, _) in FIELDS.items()})
-    raw = buf.getvalue()
+    raw = data.npz_bytes(arrays, FIELDS, "executions")
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(out / FILE, lambda f: f.write(raw))
     manifest = dict(manifest, format=FORMAT, format_version=FORMAT_VERSION,
@@ -116,19 +111,7 @@ def write(out: Path, arrays: dict[str, np.ndarray], manifest: dict) -> dict:
 
 
 def read_manifest(root: Path) -> dict:
-    path = Path(root) / MANIFEST
-    if not path.is_file():
-        raise DatasetError(f"{path}: no manifest; {root} is not a set of executions")
-    try:
-        manifest = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise DatasetError(f"{path}: manifest is not valid JSON ({e})") from None
-    if manifest.get("format") != FORMAT:
-        raise DatasetError(f"{path}: format is {manifest.get('format')!r}, expected {FORMAT!r}")
-    if manifest.get("format_version") != FORMAT_VERSION:
-        raise DatasetError(f"{path}: format_version is {manifest.get('format_version')!r}; this beliefjax reads "
-                           f"version {FORMAT_VERSION}")
-    return manifest
+    return data.read_manifest(root, FORMAT, FORMAT_VERSION, "a set of executions")
 
 
 def existing_manifest(out: Path) -> dict | None:
@@ -148,15 +131,7 @@ def load(path: str | Path) -> Executions:
     if not manifest.get("complete", False):
         raise DatasetError(f"{root / MANIFEST}: incomplete (the import was interrupted; run it again)")
     f = root / manifest["file"]["name"]
-    if not f.is_file():
-        raise DatasetError(f"{f}: listed in the manifest but missing")
-    if sha256(f) != manifest["file"]["sha256"]:
-        raise DatasetError(f"{f}: checksum mismatch (file truncated, corrupt or replaced)")
-    try:
-        with np.load(f, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
-        raise DatasetError(f"{f}: cannot be read as .npz ({e})") from None
+    arrays = data.read_npz(f, manifest["file"]["sha256"])
     for name, (dtype, ndim) in FIELDS.items():
         a = arrays.get(name)
         if a is None or a.dtype != dtype or a.ndim != ndim or len(a) != manifest["counts"]["executions"]:

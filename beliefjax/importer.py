@@ -520,11 +520,10 @@ def _allowed(actions: np.ndarray, space_actions: np.ndarray | None, low: np.ndar
 
 
 def invalid_reasons(t: dict[str, np.ndarray], actions: np.ndarray | None, low: np.ndarray,
-                    high: np.ndarray, action_reason: str | None = None) -> dict[str, np.ndarray]:
-    """Reason -> (N,) bool of the transitions that break it."""
+                    high: np.ndarray, action_reason: str) -> dict[str, np.ndarray]:
+    """Reason -> (N,) bool of the transitions that break it (``action_reason``: the name of an action
+    outside ``actions`` or the bounds)."""
     finite = np.isfinite(t["x"]).all(1) & np.isfinite(t["x_next"]).all(1)
-    action_reason = action_reason or ("action not the env's" if actions is not None
-                                      else "action outside the env's bounds")
     return {"non-finite state": ~finite, action_reason: ~_allowed(t["u"], actions, low, high)}
 
 
@@ -554,7 +553,7 @@ def import_recordings(env, sources: Sequence[str | Path], out: str | Path, cfg: 
     space = env.action_space(params)
     n, m = env.state_dim, space.dim
     actions = None if space.actions is None else np.asarray(space.actions, np.float64)
-    reason = None
+    reason = "action not the env's" if actions is not None else "action outside the env's bounds"
     if cfg.action_set is not None:
         actions, reason = np.asarray(cfg.action_set, np.float64), "action not in action_set"
         if actions.shape[1] != m:
@@ -632,7 +631,6 @@ def _import_executions(env_name: str, files: list[tuple[Path, str]], record: dic
     """The executions of every file, checked whole (one bad state or action refuses, or with
     ``skip_invalid`` drops, its execution), written as one ``executions.npz``."""
     actions, low, high, reason = check
-    reason = reason or ("action not the env's" if actions is not None else "action outside the env's bounds")
     kept, per_file, objects, skipped = [], [], [], {}
     for source, (path, fmt) in enumerate(files):
         rec = read_file(path, fmt, cfg)

@@ -9,7 +9,14 @@ import pytest
 from sklearn.cluster import MeanShift
 
 import beliefjax
-from beliefjax.belief import duplicate_survivors, goal_fraction, goal_overlap, mean_shift_mode, propagate
+from beliefjax.belief import (
+    duplicate_survivors,
+    goal_fraction,
+    goal_overlap,
+    mean_shift_mode,
+    propagate,
+    propagate_sequence,
+)
 from beliefjax.env import Goal
 from beliefjax.models import BeliefModel, EnvTransitionModel, EnvValidityModel
 from beliefjax.types import Belief
@@ -67,6 +74,26 @@ def test_batched_propagation_equals_per_particle_loop(seed):
     np.testing.assert_allclose(np.asarray(got.particles), want, rtol=5e-4, atol=1e-6)
     assert float(p_valid) == pytest.approx(want_pv, abs=1e-6)
     assert n_fail + n_geom > 0  # the case exercises replacement
+
+
+def test_propagate_sequence_equals_the_per_particle_loop_step_by_step():
+    """Alg. 1 along 5 actions in one scan against the per-particle loop applied 5 times (keys split per step)."""
+    env = _env(p_success=0.6, sigma=0.05)
+    model, params = _model(env)
+    rng = np.random.default_rng(7)
+    particles = np.stack([rng.uniform(-0.5, 0.5, 8), rng.uniform(-0.95, -0.8, 8)], 1).astype(np.float32)
+    us = jnp.array([[0.0, -1.0], [1.0, 0.0], [0.0, -1.0], [-1.0, 0.0], [0.0, 1.0]])
+    key = jax.random.key(3)
+    xs, pvs = jax.jit(lambda b, k: propagate_sequence(model, b, us, key=k, env=env, env_params=params))(
+        Belief(jnp.asarray(particles)), key)
+    assert xs.shape == (5, 8, 2) and pvs.shape == (5,)
+    x, pv = particles, 1.0
+    for t, k in enumerate(jax.random.split(key, 5)):
+        x, p, _, _ = _reference_propagate(model, env, params, x.astype(np.float32), us[t], k)
+        pv *= p
+        np.testing.assert_allclose(np.asarray(xs[t]), x, rtol=5e-4, atol=1e-5)
+        assert float(pvs[t]) == pytest.approx(pv, abs=1e-5)
+    assert float(pvs[-1]) < 1.0  # failures happened along the way
 
 
 def test_all_particles_fail_gives_zero():

@@ -306,12 +306,6 @@ def log_marginal_likelihood(log_ls, log_sf2, log_sn2, X, y, jitter: float) -> ja
     return gaussian_loglik(K, y)
 
 
-def prior_mean(Y: jax.Array, local: bool) -> jax.Array:
-    """A local GP's constant prior mean (n,) for its neighbours' targets Y (k, n): their mean where
-    ``local``, else zero."""
-    return jnp.mean(Y, axis=0) if local else jnp.zeros(Y.shape[-1], Y.dtype)
-
-
 def neighborhood_lml(h: GPHyper, X: jax.Array, Y: jax.Array, jitter: float) -> jax.Array:
     """Sum over output dimensions of the LML of one neighbourhood: h (n, d) hyper, X (k, d), Y (k, n)."""
     lml = jax.vmap(lambda ls, sf, sn, y: log_marginal_likelihood(ls, sf, sn, X, y, jitter))(
@@ -385,15 +379,17 @@ class LocalGP(ModelDims, TransitionModel):
         _, pos = knn(self.index_spec, params.index, z, self.k)
         return params.index.points[pos], params.targets[pos]
 
-    def prior_mean(self, Y: jax.Array) -> jax.Array:
-        """The local GP's prior mean (n,) for neighbour targets Y (k, n): their mean with
-        ``local_mean``, else zero (the normalised training set's)."""
-        return prior_mean(Y, self.local_mean)
+    def centered(self, Y: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """Neighbour targets Y (k, n) less the local GP's prior mean, and that mean (n,): their mean with
+        ``local_mean``; else Y itself and zeros (the normalised training set's mean)."""
+        if not self.local_mean:
+            return Y, jnp.zeros(Y.shape[-1], Y.dtype)
+        mu = jnp.mean(Y, axis=0)
+        return Y - mu, mu
 
     def _predict_z(self, params: GPParams, z: jax.Array) -> tuple[jax.Array, jax.Array]:
         X, Y = self.neighbors(params, z)
-        mu = self.prior_mean(Y)
-        Y = Y - mu
+        Y, mu = self.centered(Y)
         h = self.hyper_at(params, z)
 
         def one(ls, sf, sn, y):
@@ -440,7 +436,7 @@ class LocalGP(ModelDims, TransitionModel):
         X = params.index.points[params.guide.pos[a]]
         h = jax.tree.map(lambda v: v[a], params.hyper)
         mean = jax.vmap(lambda ls, sf, al: se_kernel(ls, sf, z[None], X)[0] @ al)(
-            h.log_ls, h.log_sf2, params.guide.alpha[a]) + self.prior_mean(params.targets[params.guide.pos[a]])
+            h.log_ls, h.log_sf2, params.guide.alpha[a]) + self.centered(params.targets[params.guide.pos[a]])[1]
         return params.norm.next_state(x, mean, jnp.zeros_like(mean))[0]
 
     def sample_next(self, params: GPParams, x, u, *, key, particle=0):
@@ -465,14 +461,14 @@ class LocalGP(ModelDims, TransitionModel):
         zs = params.norm.inputs(particles, jnp.broadcast_to(u, particles.shape[:-1] + u.shape[-1:]))
         zbar = params.norm.inputs(jnp.mean(particles, axis=0), u)
         X, Y = self.neighbors(params, zbar)
-        mu = self.prior_mean(Y)
+        Y, mu = self.centered(Y)
         h = self.hyper_at(params, zbar)
 
         def one(ls, sf, sn, y):
             Li, beta = solve(factor(ls, sf, sn, X, self.jitter), y)
             return posterior(ls, sf, sn, X, Li, beta, zs)
 
-        mean, var = jax.vmap(one)(h.log_ls, h.log_sf2, h.log_sn2, (Y - mu).T)  # (n, M)
+        mean, var = jax.vmap(one)(h.log_ls, h.log_sf2, h.log_sn2, Y.T)  # (n, M)
         return params.norm.next_state(particles, mean.T + mu, var.T)
 
 
@@ -548,7 +544,7 @@ def _gather_neighbors(spec: IndexSpec, k: int, index: NeighborIndex, targets: ja
 
 def _neighborhoods(model: LocalGP, params: GPParams, centers: np.ndarray, chunk: int = 2048):
     """(R, k, d) inputs and (R, k, n) targets of the k nearest neighbours of each centre (less
-    their local prior mean, ``LocalGP.prior_mean``).
+    their local prior mean, ``LocalGP.centered``).
 
     One jitted search (cached on the index's static spec and k) for every call of a fit.
     """
@@ -557,7 +553,7 @@ def _neighborhoods(model: LocalGP, params: GPParams, centers: np.ndarray, chunk:
         X, Y = _gather_neighbors(model.index_spec, model.k, params.index, params.targets,
                                  jnp.asarray(centers[i:i + chunk]))
         Xs.append(X)
-        Ys.append(Y - jax.vmap(model.prior_mean)(Y)[:, None])  # the fit sees what prediction does
+        Ys.append(jax.vmap(model.centered)(Y)[0])  # the fit sees what prediction does
     return jnp.concatenate(Xs), jnp.concatenate(Ys)
 
 
@@ -568,7 +564,7 @@ def _solve_anchors(model: LocalGP, params: GPParams, chunk: int) -> GuideCache:
     def one(p: GPParams, z, log_ls, log_sf2, log_sn2):
         pos = knn(model.index_spec, p.index, z, model.k)[1]
         X, Y = p.index.points[pos], p.targets[pos]
-        Y = Y - model.prior_mean(Y)
+        Y = model.centered(Y)[0]
         alpha = jax.vmap(lambda ls, sf, sn, y: jax.scipy.linalg.cho_solve(
             (factor(ls, sf, sn, X, model.jitter), True), y))(log_ls, log_sf2, log_sn2, Y.T)
         return pos.astype(jnp.int32), alpha

@@ -36,7 +36,7 @@ import numpy as np
 from beliefjax.envs.hand import make_hand
 from beliefjax.envs.hand.simulator import simulator_model
 
-from beliefjax.belief import propagate
+from beliefjax.belief import propagate_sequence
 from beliefjax.pipeline import ModelSpec, build_model
 from beliefjax.types import Belief
 
@@ -66,14 +66,8 @@ def particle_runner(model, env, params, particles: int, seed: int):
 
     @jax.jit
     def scan(x0, us, key):
-        def body(carry, inp):
-            x, pv = carry
-            u, k = inp
-            b, p = propagate(model, Belief(x), u, key=k, env=env, env_params=params)
-            return (b.particles, pv * p), (b.particles[:, :2], pv * p)
-
-        _, (xs, pvs) = jax.lax.scan(body, (x0, jnp.ones(())), (us, jax.random.split(key, us.shape[0])))
-        return xs, pvs
+        xs, pvs = propagate_sequence(model, Belief(x0), us, key=key, env=env, env_params=params)
+        return xs[..., :2], pvs
 
     def run(actions: np.ndarray):
         xs, pvs = scan(b0.particles, jnp.asarray(actions, jnp.float32), jax.random.key(seed + 1))

@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from beliefjax.belief import propagate
+from beliefjax.belief import propagate_sequence
 from beliefjax.config import env_from_config
 from beliefjax.pipeline import ModelSpec, build_model
 from beliefjax.plan import fit_workspace
@@ -35,14 +35,8 @@ def final_belief(model, env, params, b0, actions, key):
 
     @jax.jit
     def run(x0, us, key):
-        def body(carry, inp):
-            x, pv = carry
-            u, k = inp
-            b, p = propagate(model, Belief(x), u, key=k, env=env, env_params=params)
-            return (b.particles, pv * p), None
-
-        (x, pv), _ = jax.lax.scan(body, (x0, jnp.ones(())), (us, jax.random.split(key, us.shape[0])))
-        return x, pv
+        xs, pvs = propagate_sequence(model, Belief(x0), us, key=key, env=env, env_params=params)
+        return xs[-1], pvs[-1]
 
     return run(b0, jnp.asarray(actions), key)
 
