@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
-from beliefjax.envs.hand import HandConfig, convex_hull, fit_initial_belief, make_hand, workspace_from_positions
+from beliefjax.envs.hand import HandConfig, convex_hull, fit_initial_belief, make_hand, native, workspace_from_positions
 from beliefjax.envs.hand import layout as L
 from beliefjax.envs.hand.env import _GRID, step_data
 from mujoco import mjx
@@ -462,3 +462,47 @@ def test_config_errors_name_the_field():
         make_hand(model_file="no_such.xml")
     with pytest.raises(ValueError, match="backend 'jax' is not offered by env 'hand'"):
         collect(make_hand(), "/nonexistent/never", CollectConfig(backend="jax"), progress=False)
+
+
+def test_centred_squeeze_rolls_off_the_tips_unless_the_spin_is_blocked(tmp_path):
+    """docs/hand.md, "Why the centre is shallow": offset by 10 actions (1, -1), a squeeze makes the object
+    roll off the default hand's capsule tips (a jump of more than 1 mm in x in one action) and land on the
+    lower arch; with the object's spin joint removed the same squeeze goes straight down."""
+    from experiments.hand.centre_squeeze import held_action, variant_xml
+
+    for variant, snaps in (("default", True), ("no_spin", False)):
+        env = make_hand(model_file=str(variant_xml(variant, tmp_path)))
+        task = env.default_params().task(np)
+        with env.native_sim() as sim:
+            s = native.grasp(sim, env.layout, env.config.grasp_steps, np.array([[0.0, 118.0]]),
+                             np.array([[0.08, 0.08]]))
+            s = held_action(env, task, sim, s, np.array([1.0, -1.0]), 10)
+            xs, fails = _apply(env, env.default_params(), sim, s, np.array([1.0, 1.0]), 200)
+        x = xs[:, 0, :2][np.r_[True, ~fails[:, 0]]]
+        jumped = np.abs(np.diff(x[:, 0])) > 1.0
+        assert jumped.any() == snaps, (variant, x[::20])
+        if snaps:
+            assert x[-1, 0] > 30 and x[-1, 1] < 100, x[-1]  # on the lower arch
+        else:
+            assert abs(x[-1, 0] - x[0, 0]) < 5 and x[-1, 1] < x[0, 1] - 5, (x[0], x[-1])
+
+
+def test_pads_variant_grasps_as_the_authors_and_follows_their_arc():
+    """models/adaptive_hand_pads.xml (two-capsule distal pads): the start grasp and the (1, -1) arc stay
+    within the authors' targets, at their distal share 0.5 too."""
+    from experiments.hand.fidelity import THEIR_ARC, _polyline_distance
+
+    for share in (0.7, 0.5):
+        env = make_hand(model_file="adaptive_hand_pads.xml", distal_tendon_ratio=share)
+        params = env.default_params()
+        assert env.mj_model.ngeom == make_hand().mj_model.ngeom + 2
+        _, x = env.grasps_native(params, 32, seed=5)
+        mean, sd = x[:, :2].mean(0), x[:, :2].std(0)
+        assert abs(mean[0]) < 1.5 and 118.0 <= mean[1] <= 120.0, (share, mean)
+        assert np.all((0.7 < sd) & (sd < 2.5)), (share, sd)
+        nominal = params.replace(start_jitter=params.start_jitter * 0, grasp_target_std=params.grasp_target_std * 0)
+        with env.native_sim() as sim:
+            state, _ = env.grasps_native(nominal, 1, seed=0, sim=sim)
+            xs, fails = _apply(env, params, sim, state, np.array([1.0, -1.0]), 70)
+        arc = xs[:, 0, :2][np.r_[True, ~fails[:, 0]]]
+        assert _polyline_distance(THEIR_ARC, arc).max() < 10.0, share

@@ -13,7 +13,9 @@ the two numbers it must keep: the grasp's spread (target sd ~1.4 mm) and x per s
 
 Variants (``--variants``): ``default`` (the MJCF), ``no_spin`` (the object's spin joint removed: it can
 slide on the pads but not roll), ``roll=R`` (rolling friction R metres on the object's contacts, condim 6:
-a pad's contact patch resisting the object rolling on it), ``spin_damping=D``.
+a pad's contact patch resisting the object rolling on it), ``spin_damping=D``, ``pads`` or ``pads=R``
+(models/adaptive_hand_pads.xml: each distal link two capsules of 6 mm, a flat-ended tip; R the distal
+share, default the MJCF's 0.7).
 """
 
 from __future__ import annotations
@@ -38,8 +40,8 @@ OFFSETS = (0, 1, 3, 10)
 
 def variant_xml(name: str, directory: Path) -> Path:
     """The MJCF of a variant (``MjSpec`` edits of models/adaptive_hand.xml), written to ``directory``."""
-    spec = mujoco.MjSpec.from_file(str(mjcf.path("adaptive_hand.xml")))
     key, _, value = name.partition("=")
+    spec = mujoco.MjSpec.from_file(str(mjcf.path("adaptive_hand_pads.xml" if key == "pads" else "adaptive_hand.xml")))
     if key == "no_spin":
         spec.delete(spec.joint("obj_spin"))
     elif key == "roll":
@@ -49,8 +51,8 @@ def variant_xml(name: str, directory: Path) -> Path:
                 pair.friction[3:] = float(value)
     elif key == "spin_damping":
         spec.joint("obj_spin").damping[0] = float(value)
-    elif key != "default":
-        raise SystemExit(f"centre_squeeze: unknown variant {name!r} (default, no_spin, roll=R, spin_damping=D)")
+    elif key not in ("default", "pads"):
+        raise SystemExit(f"centre_squeeze: unknown variant {name!r} (default, no_spin, roll=R, spin_damping=D, pads=R)")
     path = directory / f"{key}_{value or 0}.xml"
     path.write_text(spec.to_xml())
     return path
@@ -66,7 +68,9 @@ def held_action(env, task: dict, sim, state, g: np.ndarray, n: int):
 
 
 def measure(name: str, directory: Path, seed: int) -> dict:
-    env = make_hand(model_file=str(variant_xml(name, directory)))
+    key, _, value = name.partition("=")
+    share = dict(distal_tendon_ratio=float(value)) if key == "pads" and value else {}
+    env = make_hand(model_file=str(variant_xml(name, directory)), **share)
     p = env.default_params()
     task = p.task(np)
     out = dict(variant=name, traces={})
