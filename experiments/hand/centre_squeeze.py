@@ -1,6 +1,6 @@
 """Why the arch is shallow at the centre: squeezing a centred grasp, measured on hand variants.
 
-    python experiments/hand/centre_squeeze.py --out docs/hand_centre_squeeze.png     # ~1 min on 2 cores
+    python -m experiments.hand.centre_squeeze --out docs/hand_centre_squeeze.png     # about 20 s on 2 cores
 
 From a grasp at (0, 118) mm, k actions (1, -1) offset the object (k = 0, 1, 3, 10), then both servos
 close, (1, 1), 400 times, without servo noise: the trace shows whether the centred pinch holds as it
