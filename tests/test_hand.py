@@ -468,19 +468,20 @@ def test_centred_squeeze_rolls_off_the_tips_unless_the_spin_is_blocked(tmp_path)
     """docs/hand.md, "Why the centre is shallow": offset by 10 actions (1, -1), a squeeze makes the object
     roll off the default hand's capsule tips (a jump of more than 1 mm in x in one action) and land on the
     lower arch; with the object's spin joint removed the same squeeze goes straight down."""
-    from experiments.hand.centre_squeeze import held_action, variant_xml
+    from experiments.hand.centre_squeeze import offset, variant
 
-    for variant, snaps in (("default", True), ("no_spin", False)):
-        env = make_hand(model_file=str(variant_xml(variant, tmp_path)))
+    for name, snaps in (("default", True), ("no_spin", False)):
+        path, overrides = variant(name, tmp_path)
+        env = make_hand(model_file=str(path), **overrides)
         task = env.default_params().task(np)
         with env.native_sim() as sim:
             s = native.grasp(sim, env.layout, env.config.grasp_steps, np.array([[0.0, 118.0]]),
                              np.array([[0.08, 0.08]]))
-            s = held_action(env, task, sim, s, np.array([1.0, -1.0]), 10)
+            s = offset(env, task, sim, s, 10)
             xs, fails = _apply(env, env.default_params(), sim, s, np.array([1.0, 1.0]), 200)
         x = xs[:, 0, :2][np.r_[True, ~fails[:, 0]]]
         jumped = np.abs(np.diff(x[:, 0])) > 1.0
-        assert jumped.any() == snaps, (variant, x[::20])
+        assert jumped.any() == snaps, (name, x[::20])
         if snaps:
             assert x[-1, 0] > 30 and x[-1, 1] < 100, x[-1]  # on the lower arch
         else:

@@ -28,7 +28,6 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from beliefjax.envs.hand import layout as L
 from beliefjax.envs.hand import make_hand, native
 
 from beliefjax import mjcf
@@ -38,10 +37,16 @@ from experiments.hand.fidelity import THEIR_LOWER, THEIR_STEP, THEIR_UPPER, appl
 OFFSETS = (0, 1, 3, 10)
 
 
-def variant_xml(name: str, directory: Path) -> Path:
-    """The MJCF of a variant (``MjSpec`` edits of models/adaptive_hand.xml), written to ``directory``."""
+def variant(name: str, directory: Path) -> tuple[Path, dict]:
+    """The MJCF of a variant (``MjSpec`` edits of models/adaptive_hand.xml or adaptive_hand_pads.xml),
+    written to ``directory``, and the ``HandConfig`` overrides it needs."""
     key, _, value = name.partition("=")
+    try:
+        float(value or 0)
+    except ValueError:
+        raise SystemExit(f"centre_squeeze: variant {name!r}: {value!r} is not a number") from None
     spec = mujoco.MjSpec.from_file(str(mjcf.path("adaptive_hand_pads.xml" if key == "pads" else "adaptive_hand.xml")))
+    overrides = {}
     if key == "no_spin":
         spec.delete(spec.joint("obj_spin"))
     elif key == "roll":
@@ -51,26 +56,23 @@ def variant_xml(name: str, directory: Path) -> Path:
                 pair.friction[3:] = float(value)
     elif key == "spin_damping":
         spec.joint("obj_spin").damping[0] = float(value)
-    elif key not in ("default", "pads"):
+    elif key == "pads":
+        overrides = dict(distal_tendon_ratio=float(value)) if value else {}
+    elif key != "default":
         raise SystemExit(f"centre_squeeze: unknown variant {name!r} (default, no_spin, roll=R, spin_damping=D, pads=R)")
     path = directory / f"{key}_{value or 0}.xml"
     path.write_text(spec.to_xml())
-    return path
+    return path, overrides
 
 
-def held_action(env, task: dict, sim, state, g: np.ndarray, n: int):
-    """The (qpos, qvel, ctrl) after ``n`` noise-free actions ``g`` from ``state`` (batched)."""
-    qpos, qvel, ctrl = (a.copy() for a in state)
-    for _ in range(n):
-        ctrl = L.servo_targets(np, env.layout, task, ctrl, np.broadcast_to(g, (len(qpos), 2)), 0.0)
-        qpos, qvel, _ = sim.run_checked(qpos, qvel, ctrl[:, None], nstep=env.config.substeps)
-    return qpos, qvel, ctrl
+def offset(env, task: dict, sim, state, k: int):
+    """The (qpos, qvel, ctrl) after ``k`` noise-free actions (1, -1) from ``state`` (batched)."""
+    return apply(env, task, sim, state, np.array([1.0, -1.0]), k, final_state=True)[2]
 
 
 def measure(name: str, directory: Path, seed: int) -> dict:
-    key, _, value = name.partition("=")
-    share = dict(distal_tendon_ratio=float(value)) if key == "pads" and value else {}
-    env = make_hand(model_file=str(variant_xml(name, directory)), **share)
+    path, overrides = variant(name, directory)
+    env = make_hand(model_file=str(path), **overrides)
     p = env.default_params()
     task = p.task(np)
     out = dict(variant=name, traces={})
@@ -78,7 +80,7 @@ def measure(name: str, directory: Path, seed: int) -> dict:
         centred = native.grasp(sim, env.layout, env.config.grasp_steps, np.array([[0.0, 118.0]]),
                                np.array([[0.08, 0.08]]))
         for k in OFFSETS:
-            state = held_action(env, task, sim, centred, np.array([1.0, -1.0]), k)
+            state = offset(env, task, sim, centred, k)
             xs, fails = apply(env, task, sim, state, np.array([1.0, 1.0]), 400)
             tr = xs[:, 0, :2]
             alive = np.concatenate([[True], ~fails[:, 0]])
@@ -160,7 +162,9 @@ def main(argv=None) -> int:
                   f"(held {r['grasp_held']:.0%}); (1,-1) dx {r['dx_per_their_step']:.3f} mm per their step")
     print(f"# {time.time() - t0:.0f} s")
     plot(results, Path(args.out))
-    write_json(Path(args.out).with_suffix(".json"), jsonable(dict(results=results, command=" ".join(sys.argv))))
+    numbers = [{**r, "traces": {k: {f: v for f, v in t.items() if f != "xy"} for k, t in r["traces"].items()}}
+               for r in results]  # the traces are in the figure
+    write_json(Path(args.out).with_suffix(".json"), jsonable(dict(results=numbers, command=" ".join(sys.argv))))
     print(f"figure: {args.out}")
     return 0
 

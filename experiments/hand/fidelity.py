@@ -56,8 +56,9 @@ def _polyline_distance(points: np.ndarray, line: np.ndarray) -> np.ndarray:
     return np.linalg.norm(points[:, None] - proj, axis=-1).min(1)
 
 
-def apply(env, p, sim, state, g, n, noise_std=0.0, rng=None):
-    """n steps of the action g from ``state`` (batched); returns observations (n + 1, B, 4) and failures (n, B)."""
+def apply(env, p, sim, state, g, n, noise_std=0.0, rng=None, final_state=False):
+    """n steps of the action g from ``state`` (batched); returns observations (n + 1, B, 4) and failures (n, B),
+    and with ``final_state`` the (qpos, qvel, ctrl) after them."""
     act = L.actuator_arrays(env.mj_model)
     qpos, qvel, ctrl = (a.copy() for a in state)
     xs, fails = [L.observe(np, env.layout, act, qpos, qvel, ctrl)], []
@@ -69,6 +70,8 @@ def apply(env, p, sim, state, g, n, noise_std=0.0, rng=None):
         xs.append(L.observe(np, env.layout, act, qpos, qvel, ctrl))
         alive &= ~(L.failed(np, env.layout, act, p, qpos, qvel, ctrl) | ~stable)
         fails.append(~alive)
+    if final_state:
+        return np.array(xs), np.array(fails), (qpos, qvel, ctrl)
     return np.array(xs), np.array(fails)
 
 
