@@ -63,6 +63,8 @@ def setup(args):
 
     over = [f"models={'hand_' + args.model}", f"experiment.goal_indices=[{args.goal - 1}]",
             f"hydra.searchpath=[file://{PACKAGE_CONF_DIR}]"]
+    if args.experiment != "table3":
+        over.append(f"experiment={args.experiment}")
     cfg = compose("table3", over, config_dir=CONF_DIR)
     c = to_container(cfg)
     exp = c["experiment"]
@@ -298,7 +300,10 @@ def table(base: dict | None, new: dict) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--model", choices=("bnn", "gp"), default="bnn", help="experiments/conf/models/hand_<model>.yaml")
+    ap.add_argument("--model", choices=("bnn", "gp", "bnn_long"), default="bnn",
+                    help="experiments/conf/models/hand_<model>.yaml")
+    ap.add_argument("--experiment", choices=("table3", "table3_arch"), default="table3",
+                    help="experiments/conf/experiment/<name>.yaml: geometry (a) or (b)")
     ap.add_argument("--goal", type=int, default=1, help="Table 3's goal, 1-based")
     ap.add_argument("--iterations", type=int, default=400, help="PlannerConfig.max_iterations of every run")
     ap.add_argument("--repeats", type=int, default=2, help="plan runs; the median wall time counts")

@@ -121,9 +121,17 @@ def goal_list(exp: dict[str, Any]) -> list[tuple[int, np.ndarray, np.ndarray]]:
 
 def hand_workspace(data_dir: str, cell: float, min_count: int, grow: int):
     """(the occupancy workspace of the held object positions of a hand dataset, grown by ``grow`` cells;
-    the held positions (N, 2))."""
+    the held positions (N, 2)). ``data_dir`` is the dataset's directory, or an ``.npz`` of its held
+    positions (key ``xy``, written by ``benchmarks/bench_hand_planner.py --save-held-positions``) for a
+    machine without the data."""
     from beliefjax import data
 
+    if str(data_dir).endswith(".npz"):
+        with np.load(data_dir) as f:
+            if "xy" not in f or f["xy"].ndim != 2 or f["xy"].shape[1] != 2:
+                raise ValueError(f"table3: {data_dir} has no held positions 'xy' of shape (N, 2) (keys {list(f)})")
+            held = np.asarray(f["xy"], np.float64)
+        return held_workspace(held, cell, min_count, grow), held
     batch = data.load(data_dir, env="hand")
     held = np.asarray(batch.x)[~np.asarray(batch.failed), :2]
     return held_workspace(held, cell, min_count, grow), held
