@@ -61,6 +61,24 @@ def test_in_workspace_refuses_goals_outside_the_data():
         planning_goal(env, p.replace(goal=p.goal.replace(center=jnp.asarray([0.0, 95.0]))), PlannerConfig())
 
 
+def test_hand_workspace_from_held_positions_file(tmp_path):
+    """Table 3's workspace from an .npz of held positions equals the one from the positions themselves;
+    a file of another layout is refused by name."""
+    from beliefjax.envs.hand.workspace import held_workspace
+
+    from experiments.table3 import hand_workspace
+
+    xy = np.random.default_rng(0).uniform((-10, 100), (10, 120), (3000, 2)).astype(np.float32)
+    np.savez(tmp_path / "held.npz", xy=xy)
+    ws, held = hand_workspace(str(tmp_path / "held.npz"), 1.0, 2, 1)
+    ref = held_workspace(xy, 1.0, 2, 1)
+    assert held.shape == (3000, 2) and ws.area == ref.area
+    np.testing.assert_array_equal(np.asarray(ws.mask), np.asarray(ref.mask))
+    np.savez(tmp_path / "bad.npz", positions=xy)
+    with pytest.raises(ValueError, match=r"bad\.npz has no held positions 'xy'"):
+        hand_workspace(str(tmp_path / "bad.npz"), 1.0, 2, 1)
+
+
 def test_native_rollout_into_an_obstacle_fails(hand):
     env, params = hand
     free = env.rollouts_native(params, RIGHT, 3, seed=1)
