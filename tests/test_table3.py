@@ -155,3 +155,26 @@ def test_table3_tiny_run_and_resume(tiny_models, tmp_path, capsys):
         "experiment.goals=[{center:[0.0,30.0],obstacles:goals_1_3}]", f"out={tmp_path / 'far'}"]
     assert table3.main(far) == 2
     assert "outside the hand's workspace" in capsys.readouterr().err
+
+
+def test_snap_routes_judge_and_family():
+    """The snap-route census's verdicts on known trajectories: a path through a circle is invalid from the
+    step it enters (not after a drop), an inflated circle catches a near miss, reach needs validity."""
+    from experiments.hand.snap_routes import family, judge
+
+    us = family(np.array([-1.0, 1.0]), 3, 5, 2)
+    assert us.shape == (10, 2) and (us[:3] == [-1, 1]).all() and (us[3:8] == 1).all() and (us[8:] == [-1, 1]).all()
+    t = np.linspace(0.0, 1.0, 11)
+    line = np.stack([-40 * t, 110 - 30 * t], axis=-1)           # (0, 110) -> (-40, 80)
+    x = np.stack([line, line + [0.0, 8.0], line + [0.0, 4.5]])  # (3, 11, 2)
+    alive = np.ones((3, 11), bool)
+    circle = np.array([[-20.0, 95.0, 4.0]])                     # on the first path
+    center = np.array([-40.0, 80.0])
+    valid, reached = judge(x, alive, circle, center, 10.0)
+    assert valid.tolist() == [False, True, True] and reached.tolist() == [False, True, True]
+    valid, _ = judge(x, alive, circle * [1, 1, 1.2], center, 10.0)  # 4.8 mm: the 4.5 mm near miss is caught
+    assert valid.tolist() == [False, True, False]
+    dropped = alive.copy()
+    dropped[0, 3:] = False                                      # dropped before it reached the circle
+    valid, reached = judge(x, dropped, circle, center, 10.0)
+    assert valid.tolist() == [False, True, True] and not reached[0]
