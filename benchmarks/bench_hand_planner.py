@@ -72,16 +72,11 @@ def setup(args):
     params = env.default_params()
     (g, center, circles), = goal_list(exp)
     ws = exp["workspace"]
-    if args.held_positions:  # the dataset's held positions saved by --save-held-positions (a machine without the data)
-        from beliefjax.envs.hand.workspace import held_workspace
-
-        workspace = held_workspace(np.load(args.held_positions)["xy"], float(ws["cell"]), int(ws["min_count"]),
-                                   int(ws.get("grow", 0)))
-    else:
-        workspace, held = hand_workspace(c["models"]["data"], float(ws["cell"]), int(ws["min_count"]),
-                                         int(ws.get("grow", 0)))
-        if args.save_held_positions:
-            np.savez_compressed(args.save_held_positions, xy=held.astype(np.float32))
+    # the data's held positions, or the .npz of them saved by --save-held-positions (a machine without the data)
+    workspace, held = hand_workspace(args.held_positions or c["models"]["data"], float(ws["cell"]),
+                                     int(ws["min_count"]), int(ws.get("grow", 0)))
+    if args.save_held_positions:
+        np.savez_compressed(args.save_held_positions, xy=held.astype(np.float32))
     model, _ = build_model(model_spec(c["models"]), env, params, progress=False)
     plan_params, _ = trial_params(env, params, center, circles, exp, workspace)
     pc = planner_config(c["planners"]["robust"], "robust", exp)

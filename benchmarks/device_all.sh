@@ -118,7 +118,7 @@ for p in $parts; do
       timed timeout ${TABLE3_LIMIT:-560} python3 -m experiments.table3 experiment=table3_arch models=hand_bnn_long \
         models.data=$held models.checkpoint=${T3_CKPT:-runs/hand_long/bnn_ms32/model.msgpack} \
         "experiment.algorithms=[robust]" experiment.runs_per_goal=1 "experiment.goal_indices=${T3_GOALS:-[0,1,2,3,4,5]}" \
-        experiment.seed=${T3_SEED:-0} experiment.time_limit=${T3_LIMIT:-60} "experiment.time_marks=[10,30,60]" \
+        experiment.seed=${T3_SEED:-0} experiment.time_limit=${T3_LIMIT:-60} \
         +experiment.planner.delta=0.8 +experiment.planner.kappa=0.7 "+experiment.planner.action_repeats=[1,8,32]" \
         experiment.progress=false out=/tmp/t3long 2>&1 | grep -v warp | tee "$OUT/table3long.log"
       tar czf "$OUT/table3long_seed${T3_SEED:-0}.tgz" -C /tmp t3long ;;

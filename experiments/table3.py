@@ -130,7 +130,7 @@ def hand_workspace(data_dir: str, cell: float, min_count: int, grow: int):
         with np.load(data_dir) as f:
             if "xy" not in f or f["xy"].ndim != 2 or f["xy"].shape[1] != 2:
                 raise ValueError(f"table3: {data_dir} has no held positions 'xy' of shape (N, 2) (keys {list(f)})")
-            held = np.asarray(f["xy"], np.float64)
+            held = np.asarray(f["xy"])  # as stored (float32, as the dataset's own positions)
         return held_workspace(held, cell, min_count, grow), held
     batch = data.load(data_dir, env="hand")
     held = np.asarray(batch.x)[~np.asarray(batch.failed), :2]

@@ -40,17 +40,61 @@ def family(side: np.ndarray, k: int, n: int, tail: int) -> np.ndarray:
 
 def judge(x: np.ndarray, alive: np.ndarray, circles: np.ndarray, center: np.ndarray, reach: float):
     """(valid (R,), reached (R,)) of trajectories x (R, T + 1, >= 2) held while ``alive`` (R, T + 1),
-    against circles (K, 3) (x, y, r)."""
-    xy = x[..., :2]
-    if len(circles):
-        d = np.linalg.norm(xy[:, :, None, :] - circles[None, None, :, :2], axis=-1)
-        inside = np.any(d < circles[None, None, :, 2], axis=-1)  # (R, T + 1)
-        hit = np.any(inside & alive, axis=1)
-    else:
-        hit = np.zeros(len(x), bool)
+    against circles (K, 3) (x, y, r): ``native.inside``, the rollouts' own obstacle test."""
+    from beliefjax.envs.hand.native import inside
+
+    r, t = alive.shape
+    hit = np.any(inside(x[..., :2].reshape(r * t, -1), circles).reshape(r, t) & alive, axis=1)
     valid = alive[:, -1] & ~hit
-    reached = valid & (np.linalg.norm(xy[:, -1] - center, axis=-1) <= reach)
+    reached = valid & (np.linalg.norm(x[:, -1, :2] - center, axis=-1) <= reach)
     return valid, reached
+
+
+def free_hand(overrides: list[str]):
+    """(Table 3's config composed with ``overrides``, its hand env, default params without obstacles: the
+    census judges obstacles on the recorded trajectories)."""
+    from beliefjax.envs.hand import obstacles_of
+
+    from beliefjax.config import CONF_DIR as PACKAGE_CONF_DIR
+    from beliefjax.config import compose, env_from_config
+    from experiments.table3 import CONF_DIR
+
+    cfg = compose("table3", [*overrides, f"hydra.searchpath=[file://{PACKAGE_CONF_DIR}]"], config_dir=CONF_DIR)
+    env = env_from_config(cfg.env)
+    return cfg, env, env.default_params().replace(obstacles=obstacles_of(np.zeros((0, 3), np.float32)))
+
+
+def census(env, params, sim, exp: dict, grid: list[tuple[int, int, int]], rollouts: int, seed: int,
+           delta: float) -> list[dict]:
+    """Every sequence of ``grid`` for each of ``exp``'s goals: its rates against the true and the inflated
+    obstacles, and the goal's best sequence."""
+    from tqdm.auto import tqdm
+
+    from experiments.table3 import goal_list
+
+    reach, inflation = float(exp["reach_radius"]), float(exp["obstacle_inflation"])
+    results = []
+    for g, center, circles in goal_list(exp):
+        side = np.array([-1.0, 1.0]) if center[0] < 0 else np.array([1.0, -1.0])
+        true_c = np.asarray(circles, np.float64)
+        infl_c = true_c * np.array([1.0, 1.0, inflation])
+        rows = []
+        for k, n, tail in tqdm(grid, desc=f"goal {g + 1}", leave=False):
+            r = env.rollouts_native(params, family(side, k, n, tail), rollouts, seed, sim=sim)
+            x, alive = np.asarray(r["x"]), np.asarray(r["alive"])
+            vt, rt = judge(x, alive, true_c, center, reach)
+            vi, ri = judge(x, alive, infl_c, center, reach)
+            rows.append(dict(k=k, n=n, tail=tail, held=float(alive[:, -1].mean()), valid_true=float(vt.mean()),
+                             reached_true=float(rt.mean()), valid_inflated=float(vi.mean()),
+                             reached_inflated=float(ri.mean())))
+        best = max(rows, key=lambda rw: (rw["reached_inflated"], rw["valid_inflated"]))
+        results.append(dict(goal=g + 1, center=center.tolist(), side=side.tolist(), obstacles=true_c.tolist(),
+                            best=best, certifiable=best["valid_inflated"] >= delta, sequences=rows))
+        print(f"goal {g + 1} {center.tolist()}: best k={best['k']} n={best['n']} tail={best['tail']}: "
+              f"against the inflated obstacles valid {best['valid_inflated']:.2f} reached "
+              f"{best['reached_inflated']:.2f}; true obstacles valid {best['valid_true']:.2f} reached "
+              f"{best['reached_true']:.2f}; {len(rows)} sequences x {rollouts} rollouts", flush=True)
+    return results
 
 
 def main(argv=None) -> int:
@@ -74,46 +118,20 @@ def main(argv=None) -> int:
     if args.rollouts < 1:
         ap.error(f"--rollouts must be >= 1, got {args.rollouts}")
 
-    from beliefjax.envs.hand import obstacles_of
-    from tqdm.auto import tqdm
+    from beliefjax.config import to_container
 
-    from beliefjax.config import CONF_DIR as PACKAGE_CONF_DIR
-    from beliefjax.config import compose, env_from_config, to_container
-    from experiments.table3 import CONF_DIR, goal_list
-
-    cfg = compose("table3", [f"experiment={args.experiment}", f"experiment.goal_indices={[g - 1 for g in args.goals]}",
-                             f"hydra.searchpath=[file://{PACKAGE_CONF_DIR}]"], config_dir=CONF_DIR)
+    cfg, env, params = free_hand([f"experiment={args.experiment}",
+                                  f"experiment.goal_indices={[g - 1 for g in args.goals]}"])
     exp = to_container(cfg)["experiment"]
-    env = env_from_config(cfg.env)
-    params = env.default_params().replace(obstacles=obstacles_of(np.zeros((0, 3), np.float32)))
     reach, inflation = float(exp["reach_radius"]), float(exp["obstacle_inflation"])
     grid = list(itertools.product(args.ks, args.ns, args.tails))
-    t0 = time.monotonic()
-    results = []
-    with env.native_sim() as sim:
-        for g, center, circles in goal_list(exp):
-            side = np.array([-1.0, 1.0]) if center[0] < 0 else np.array([1.0, -1.0])
-            true_c = np.asarray(circles, np.float64)
-            infl_c = true_c * np.array([1.0, 1.0, inflation])
-            rows = []
-            for k, n, tail in tqdm(grid, desc=f"goal {g + 1}", leave=False):
-                r = env.rollouts_native(params, family(side, k, n, tail), args.rollouts, args.seed, sim=sim)
-                x, alive = np.asarray(r["x"]), np.asarray(r["alive"])
-                vt, rt = judge(x, alive, true_c, center, reach)
-                vi, ri = judge(x, alive, infl_c, center, reach)
-                rows.append(dict(k=k, n=n, tail=tail, held=float(alive[:, -1].mean()), valid_true=float(vt.mean()),
-                                 reached_true=float(rt.mean()), valid_inflated=float(vi.mean()),
-                                 reached_inflated=float(ri.mean())))
-            best = max(rows, key=lambda rw: (rw["reached_inflated"], rw["valid_inflated"]))
-            results.append(dict(goal=g + 1, center=center.tolist(), side=side.tolist(), obstacles=true_c.tolist(),
-                                best=best, certifiable=best["valid_inflated"] >= args.delta, sequences=rows))
-            print(f"goal {g + 1} {center.tolist()}: best k={best['k']} n={best['n']} tail={best['tail']}: "
-                  f"against the inflated obstacles valid {best['valid_inflated']:.2f} reached "
-                  f"{best['reached_inflated']:.2f}; true obstacles valid {best['valid_true']:.2f} reached "
-                  f"{best['reached_true']:.2f}; {len(rows)} sequences x {args.rollouts} rollouts", flush=True)
-    seconds = time.monotonic() - t0
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    with env.native_sim() as sim:
+        results = census(env, params, sim, exp, grid, args.rollouts, args.seed, args.delta)
+        write_figure(out, env, params, results, args.rollouts, args.seed, reach, inflation, sim=sim)
+    seconds = time.monotonic() - t0
     cmd = "python -m experiments.hand.snap_routes " + " ".join(sys.argv[1:] if argv is None else argv)
     summary = dict(command=cmd, seconds=round(seconds, 1), rollouts=args.rollouts, seed=args.seed, delta=args.delta,
                    reach_radius=reach, obstacle_inflation=inflation,
@@ -127,7 +145,6 @@ def main(argv=None) -> int:
         print(f"| {r['goal']} | ({b['k']}, {b['n']}, {b['tail']}) | {b['valid_inflated']:.2f} / "
               f"{b['reached_inflated']:.2f} | {b['valid_true']:.2f} / {b['reached_true']:.2f} | "
               f"{'yes' if r['certifiable'] else 'no'} |")
-    write_figure(out, env, params, results, args.rollouts, args.seed, reach, inflation)
     print(f"wrote {out} and {out.with_suffix('.json')} ({seconds:.0f} s)")
     return 0
 
@@ -137,18 +154,11 @@ def replot(out: Path) -> int:
     same rollouts)."""
     import json
 
-    from beliefjax.envs.hand import obstacles_of
-
-    from beliefjax.config import CONF_DIR as PACKAGE_CONF_DIR
-    from beliefjax.config import compose, env_from_config
-    from experiments.table3 import CONF_DIR
-
     path = out.with_suffix(".json")
     if not path.exists():
         raise SystemExit(f"snap_routes: {path} not found (run without --replot first)")
     res = json.loads(path.read_text())
-    env = env_from_config(compose("table3", [f"hydra.searchpath=[file://{PACKAGE_CONF_DIR}]"], config_dir=CONF_DIR).env)
-    params = env.default_params().replace(obstacles=obstacles_of(np.zeros((0, 3), np.float32)))
+    _, env, params = free_hand([])
     write_figure(out, env, params, res["goals"], res["rollouts"], res["seed"], res["reach_radius"],
                  res["obstacle_inflation"])
     print(f"wrote {out}")
@@ -156,7 +166,7 @@ def replot(out: Path) -> int:
 
 
 def write_figure(out: Path, env, params, results: list[dict], rollouts: int, seed: int, reach: float,
-                 inflation: float) -> None:
+                 inflation: float, sim=None) -> None:
     """Each goal's best sequence, its rollouts (re-simulated: deterministic given the seed) blue where valid
     against the inflated obstacles, red where not, drawn while the object is held."""
     import matplotlib
@@ -167,7 +177,8 @@ def write_figure(out: Path, env, params, results: list[dict], rollouts: int, see
     fig, axes = plt.subplots(1, len(results), figsize=(4.2 * len(results), 3.4), squeeze=False)
     for ax, r in zip(axes[0], results, strict=True):
         b, circles = r["best"], np.asarray(r["obstacles"], np.float64)
-        ro = env.rollouts_native(params, family(np.asarray(r["side"]), b["k"], b["n"], b["tail"]), rollouts, seed)
+        ro = env.rollouts_native(params, family(np.asarray(r["side"]), b["k"], b["n"], b["tail"]), rollouts, seed,
+                                 sim=sim)
         x, alive = np.asarray(ro["x"])[:, :, :2], np.asarray(ro["alive"])
         valid, _ = judge(x, alive, circles * np.array([1.0, 1.0, inflation]), np.asarray(r["center"]), reach)
         if abs(valid.mean() - b["valid_inflated"]) > 1e-9:  # the census's rollouts, reproduced
